@@ -13,6 +13,8 @@ if(AGGLO_NATIVE)
   add_compile_options($<$<CONFIG:Release>:-march=native>)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+# Nothing reads errno after a math call; without it sqrt is one instruction and vectorises.
+add_compile_options(-fno-math-errno)
 # GCC 12 reports false positives inside std::variant and std::string copies (GCC PR 105562, 105329).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   add_compile_options(-Wno-maybe-uninitialized -Wno-restrict)

@@ -19,6 +19,7 @@
 #include "core/error.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
+#include "plugins/laws/adhesive_friction/batch.hpp"
 #include "plugins/laws/adhesive_friction/jkr.hpp"
 
 namespace agglo {
@@ -140,6 +141,7 @@ class AdhesiveFriction final : public Engine {
     twisting_ = friction && p.flag("twisting");
     viscous_channel_ = p.flag("viscous");
     viscous_ = viscous_channel_ && m_.t_vis > 0;
+    vector_path_ = p.flag("vector_path");
     static const std::array<KernelFn, 16> table = make_table(std::make_index_sequence<16>{});
     kernel_ = table[(rolling_ ? 8 : 0) | (sliding_ ? 4 : 0) | (twisting_ ? 2 : 0) | (viscous_ ? 1 : 0)];
   }
@@ -247,6 +249,7 @@ class AdhesiveFriction final : public Engine {
   }
   Material m_;
   bool mono_ = false;
+  bool vector_path_ = true;
   double mono_r_ = 0;
   PairConst mono_c_;
   std::vector<Vec3> acc_;
@@ -284,6 +287,74 @@ class AdhesiveFriction final : public Engine {
   double reach_ = 0;
 };
 
+// The batch's constants: the monodisperse pair's, the squared spring limits with the scalar
+// code's 1e-12 margin, and the step's times.
+adhesive::BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
+  const PairConst& c = law.mono_c_;
+  adhesive::BatchConst b{};
+  b.r = law.mono_r_;
+  b.sum_r = 2 * law.mono_r_;
+  b.R = c.c.R;
+  b.delta0 = c.c.delta0;
+  b.delta_c = c.c.delta_c;
+  b.Fc = c.c.Fc;
+  b.a0 = c.c.a0;
+  b.s_min = jkr::kSBreak;
+  b.rhs_min = jkr::kRhsBreak;
+  b.tol = law.m_.tol;
+  b.kr = c.kr, b.ks = c.ks, b.kt = c.kt, b.cv = c.cv;
+  const double xlim = c.xi_crit * (1 + 1e-12), zlim = c.zeta_crit * (1 + 1e-12);
+  b.xi_lim2 = xlim * xlim;
+  b.zeta_lim2 = zlim * zlim;
+  b.phi_crit = c.phi_crit;
+  b.tau = tau;
+  b.h = h;
+  return b;
+}
+
+// Lanes [0, lanes) of a batch from pairs k0, k0 + 1, ...
+template <bool Viscous>
+void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
+                  const std::vector<ContactState>& st, size_t k0, int lanes, adhesive::BatchIn& in) {
+  for (int l = 0; l < lanes; ++l) {
+    const size_t k = k0 + size_t(l);
+    const uint32_t i = pairs.first[k], j = pairs.second[k];
+    in.bonded[l] = pairs.bonded[k];
+    const Vec3 d = p.pos[i] - p.pos[j], v = p.vel[i] - p.vel[j];
+    in.dx[l] = d.x(), in.dy[l] = d.y(), in.dz[l] = d.z();
+    in.vx[l] = v.x(), in.vy[l] = v.y(), in.vz[l] = v.z();
+    if constexpr (Viscous) {
+      const Vec3 a = law.acc_[i] - law.acc_[j];
+      in.ax[l] = a.x(), in.ay[l] = a.y(), in.az[l] = a.z();
+    }
+    const Vec3 &wi = p.angvel[i], &wj = p.angvel[j];
+    in.wix[l] = wi.x(), in.wiy[l] = wi.y(), in.wiz[l] = wi.z();
+    in.wjx[l] = wj.x(), in.wjy[l] = wj.y(), in.wjz[l] = wj.z();
+    const Quat &qi = p.orient[i], &qj = p.orient[j];
+    in.qiw[l] = qi.w(), in.qix[l] = qi.x(), in.qiy[l] = qi.y(), in.qiz[l] = qi.z();
+    in.qjw[l] = qj.w(), in.qjx[l] = qj.x(), in.qjy[l] = qj.y(), in.qjz[l] = qj.z();
+    const ContactState& s = st[k];
+    in.nix[l] = s.ni.x(), in.niy[l] = s.ni.y(), in.niz[l] = s.ni.z();
+    in.njx[l] = s.nj.x(), in.njy[l] = s.nj.y(), in.njz[l] = s.nj.z();
+    in.sx[l] = s.sx, in.phi[l] = s.phi, in.fvis[l] = s.fvis;
+  }
+}
+
+// An ok lane's results into the contact's state and the pair's output (the pointers did not
+// move).
+template <bool Rolling, bool Sliding, bool Twisting>
+void store_lane(const adhesive::BatchOut& b, int l, ContactState& s, PairOut& o) {
+  if constexpr (Rolling) s.xi = Vec3(b.xix[l], b.xiy[l], b.xiz[l]);
+  if constexpr (Sliding) s.zeta = Vec3(b.zx[l], b.zy[l], b.zz[l]);
+  if constexpr (Twisting) s.phi = b.phi[l];
+  s.sx = b.sx[l];
+  s.f = Vec3(b.fx[l], b.fy[l], b.fz[l]);
+  s.ti = Vec3(b.tix[l], b.tiy[l], b.tiz[l]);
+  s.tj = Vec3(b.tjx[l], b.tjy[l], b.tjz[l]);
+  s.fvis = b.fvis[l];
+  o.f = Vec3(b.ftx[l], b.fty[l], b.ftz[l]);
+}
+
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
 void kernel(AdhesiveFriction& law, Simulation& sim) {
   auto& p = sim.scene.particles;
@@ -302,176 +373,199 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   law.dis_.assign(nb, {0.0, 0.0, 0.0, 0.0, 0.0});
   PairOut* const out = law.out_.data();
   const long lnb = long(nb);
+  // Monodisperse scenes take the vectorised common path (batch.hpp) first.
+  const bool batched = law.mono_ && law.vector_path_;
+  const adhesive::BatchConst bc = batch_constants(law, tau, h);
 
 #pragma omp parallel for schedule(dynamic, 1) if (m > kParallelPairs)
   for (long b = 0; b < lnb; ++b) {
   double dis_c = 0, dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
   PairConst scratch;  // polydisperse scenes: this pair's constants
-  const size_t k_end = std::min(m, size_t(b + 1) * kBlock);
-  for (size_t k = size_t(b) * kBlock; k < k_end; ++k) {
-    const uint32_t i = pairs.first[k], j = pairs.second[k];
-    const double ri = p.radius[i], rj = p.radius[j];
-    const Vec3 d = p.pos[i] - p.pos[j];
-    const double sum_r = ri + rj;
-    PairOut& o = out[k];
-    if (!pairs.bonded[k]) {
-      // Clearly apart (the exact test below decides near touching): nothing to do.
-      if (d.squaredNorm() > sum_r * sum_r * (1 + 1e-9)) {
-        o.f.setZero();
-        continue;
-      }
-    }
-    const double dist = d.norm(), delta = sum_r - dist;
-    ContactState& s = st[k];
-    if (!pairs.bonded[k]) {
-      if (delta < 0) {
-        o.f.setZero();
-        continue;
-      }
-    }
-    // Single material: a monodisperse scene uses the constants computed at setup.
-    const PairConst& c = law.mono_ ? law.mono_c_ : (scratch = law.m_.make(ri * rj / sum_r), scratch);
-    const double inv_dist = 1 / dist;  // one division, then products
-    const Vec3 n = d * inv_dist;
-    const Vec3 vrel = p.vel[i] - p.vel[j];
-    bool created = false;
-    if (!pairs.bonded[k]) {
-      // Contact creation: pointers at zero tangential displacement.
-      s = ContactState{};
-      s.ni = rotate(p.orient[i].conjugate(), Vec3(-n));
-      s.nj = rotate(p.orient[j].conjugate(), n);
-      s.sx = 1.0;
-      pairs.bonded[k] = 1;
-      created = true;
-    } else if (delta < -c.c.delta_c) {
-      // Breaking: the stored energy is lost, less the work the contact's last forces did in
-      // this step (velocity Verlet applied them for half the step); the viscous force likewise.
-      dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s) -
-               0.5 * tau * (s.f.dot(vrel) + s.ti.dot(p.angvel[i]) + s.tj.dot(p.angvel[j]));
-      if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
-      pairs.bonded[k] = 0;
-      s = ContactState{};
-      o.f.setZero();
-      continue;
-    }
-
-    // Normal: JKR + viscous.
-    const double sq = c.c.solve_s_warm(delta, s.sx, tol), x = sq * sq;
-    const double fjkr = c.c.force(x, sq);
-    double fvis = 0;
-    if constexpr (Viscous) {
-      // End-of-step estimate of the normal relative velocity (second order).
-      const Vec3 vend = vrel + h * (law.acc_[i] - law.acc_[j]);
-      fvis = c.cv * x * c.c.a0 * (-n.dot(vend));
-      const double rate_half = -n.dot(vrel);
-      dis_v += 0.5 * (created ? (first_eval ? 0.0 : dt) : tau) * ((created ? 0.0 : s.fvis) + fvis) * rate_half;
-    }
-    Vec3 f = fjkr * n, ti = Vec3::Zero(), tj = Vec3::Zero();
-
-    if constexpr (Rolling || Sliding) {
-      // The body-frame pointers are unit vectors and a unit quaternion keeps lengths (to
-      // round-off, which does not accumulate: they are rotated afresh from the body frame each
-      // evaluation and renormalised whenever a correction moves them).
-      Vec3 ni = rotate(p.orient[i], s.ni);
-      Vec3 nj = rotate(p.orient[j], s.nj);
-      auto sliding_disp = [&](const Vec3& a, const Vec3& b, Vec3* zeta0) {
-        const Vec3 z0 = ri * a - rj * b + sum_r * n;
-        if (zeta0) *zeta0 = z0;
-        return Vec3(z0 - z0.dot(n) * n);
-      };
-      const double R = c.c.R;
-      Vec3 zeta_raw = Vec3::Zero(), xi_raw = Vec3::Zero(), zeta0_raw = Vec3::Zero();
-      bool moved = false;
-      if constexpr (Sliding) zeta_raw = sliding_disp(ni, nj, &zeta0_raw);
-      if constexpr (Rolling) xi_raw = R * (ni + nj);
-      // Pointer corrections, sliding then rolling. Renormalising the pointers perturbs the
-      // displacements at second order, so repeat until both are within their limits (to 1e-12
-      // relative; usually one pass, at most a few): a repeated evaluation then changes nothing.
-      for (int pass = 0; pass < 4; ++pass) {
-        bool again = false;
-        if constexpr (Sliding) {
-          const Vec3 zeta = pass == 0 ? zeta_raw : sliding_disp(ni, nj, nullptr);
-          // Squared norms first: no square root unless the spring yields.
-          const double zlim = c.zeta_crit * (1 + 1e-12), zn2 = zeta.squaredNorm();
-          if (zn2 > zlim * zlim) [[unlikely]] {
-            const double zn = std::sqrt(zn2);
-            // Move both pointers oppositely (keeps xi) so that |zeta| = zeta_crit.
-            const Vec3 e = (1 - c.zeta_crit / zn) / sum_r * zeta;
-            ni = unit(ni - e);
-            nj = unit(nj + e);
-            moved = again = true;
-          }
+  adhesive::BatchIn in;
+  adhesive::BatchOut bo;
+  // The general evaluation of pair k: every case (creation, breaking, yielding springs,
+  // polydisperse constants).
+  auto evaluate_pair = [&](size_t k) {
+      const uint32_t i = pairs.first[k], j = pairs.second[k];
+      const double ri = p.radius[i], rj = p.radius[j];
+      const Vec3 d = p.pos[i] - p.pos[j];
+      const double sum_r = ri + rj;
+      PairOut& o = out[k];
+      if (!pairs.bonded[k]) {
+        // Clearly apart (the exact test below decides near touching): nothing to do.
+        if (d.squaredNorm() > sum_r * sum_r * (1 + 1e-9)) {
+          o.f.setZero();
+          return;
         }
+      }
+      const double dist = d.norm(), delta = sum_r - dist;
+      ContactState& s = st[k];
+      if (!pairs.bonded[k]) {
+        if (delta < 0) {
+          o.f.setZero();
+          return;
+        }
+      }
+      // Single material: a monodisperse scene uses the constants computed at setup.
+      const PairConst& c = law.mono_ ? law.mono_c_ : (scratch = law.m_.make(ri * rj / sum_r), scratch);
+      const double inv_dist = 1 / dist;  // one division, then products
+      const Vec3 n = d * inv_dist;
+      const Vec3 vrel = p.vel[i] - p.vel[j];
+      bool created = false;
+      if (!pairs.bonded[k]) {
+        // Contact creation: pointers at zero tangential displacement.
+        s = ContactState{};
+        s.ni = rotate(p.orient[i].conjugate(), Vec3(-n));
+        s.nj = rotate(p.orient[j].conjugate(), n);
+        s.sx = 1.0;
+        pairs.bonded[k] = 1;
+        created = true;
+      } else if (delta < -c.c.delta_c) {
+        // Breaking: the stored energy is lost, less the work the contact's last forces did in
+        // this step (velocity Verlet applied them for half the step); the viscous force likewise.
+        dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s) -
+                 0.5 * tau * (s.f.dot(vrel) + s.ti.dot(p.angvel[i]) + s.tj.dot(p.angvel[j]));
+        if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
+        pairs.bonded[k] = 0;
+        s = ContactState{};
+        o.f.setZero();
+        return;
+      }
+
+      // Normal: JKR + viscous.
+      const double sq = c.c.solve_s_warm(delta, s.sx, tol), x = sq * sq;
+      const double fjkr = c.c.force(x, sq);
+      double fvis = 0;
+      if constexpr (Viscous) {
+        // End-of-step estimate of the normal relative velocity (second order).
+        const Vec3 vend = vrel + h * (law.acc_[i] - law.acc_[j]);
+        fvis = c.cv * x * c.c.a0 * (-n.dot(vend));
+        const double rate_half = -n.dot(vrel);
+        dis_v += 0.5 * (created ? (first_eval ? 0.0 : dt) : tau) * ((created ? 0.0 : s.fvis) + fvis) * rate_half;
+      }
+      Vec3 f = fjkr * n, ti = Vec3::Zero(), tj = Vec3::Zero();
+
+      if constexpr (Rolling || Sliding) {
+        // The body-frame pointers are unit vectors and a unit quaternion keeps lengths (to
+        // round-off, which does not accumulate: they are rotated afresh from the body frame each
+        // evaluation and renormalised whenever a correction moves them).
+        Vec3 ni = rotate(p.orient[i], s.ni);
+        Vec3 nj = rotate(p.orient[j], s.nj);
+        auto sliding_disp = [&](const Vec3& a, const Vec3& b, Vec3* zeta0) {
+          const Vec3 z0 = ri * a - rj * b + sum_r * n;
+          if (zeta0) *zeta0 = z0;
+          return Vec3(z0 - z0.dot(n) * n);
+        };
+        const double R = c.c.R;
+        Vec3 zeta_raw = Vec3::Zero(), xi_raw = Vec3::Zero(), zeta0_raw = Vec3::Zero();
+        bool moved = false;
+        if constexpr (Sliding) zeta_raw = sliding_disp(ni, nj, &zeta0_raw);
+        if constexpr (Rolling) xi_raw = R * (ni + nj);
+        // Pointer corrections, sliding then rolling. Renormalising the pointers perturbs the
+        // displacements at second order, so repeat until both are within their limits (to 1e-12
+        // relative; usually one pass, at most a few): a repeated evaluation then changes nothing.
+        for (int pass = 0; pass < 4; ++pass) {
+          bool again = false;
+          if constexpr (Sliding) {
+            const Vec3 zeta = pass == 0 ? zeta_raw : sliding_disp(ni, nj, nullptr);
+            // Squared norms first: no square root unless the spring yields.
+            const double zlim = c.zeta_crit * (1 + 1e-12), zn2 = zeta.squaredNorm();
+            if (zn2 > zlim * zlim) [[unlikely]] {
+              const double zn = std::sqrt(zn2);
+              // Move both pointers oppositely (keeps xi) so that |zeta| = zeta_crit.
+              const Vec3 e = (1 - c.zeta_crit / zn) / sum_r * zeta;
+              ni = unit(ni - e);
+              nj = unit(nj + e);
+              moved = again = true;
+            }
+          }
+          if constexpr (Rolling) {
+            const Vec3 xi = R * (ni + nj);
+            const double xlim = c.xi_crit * (1 + 1e-12), xn2 = xi.squaredNorm();
+            if (xn2 > xlim * xlim) [[unlikely]] {
+              const double xn = std::sqrt(xn2);
+              // Move the pointers by -e/r_i, -e/r_j (keeps zeta) so that |xi| = xi_crit.
+              const Vec3 e = (1 - c.xi_crit / xn) * xi;
+              ni = unit(ni - e / ri);
+              nj = unit(nj - e / rj);
+              moved = again = true;
+            }
+          }
+          if (!again) break;
+        }
+        if (moved) {
+          s.ni = rotate(p.orient[i].conjugate(), ni);
+          s.nj = rotate(p.orient[j].conjugate(), nj);
+        }
+        // Torques: t_i = -n_i x (k_r R xi + k_s r_i zeta), t_j = -n_j x (k_r R xi - k_s r_j zeta),
+        // one cross product per side.
+        Vec3 wi = Vec3::Zero(), wj = Vec3::Zero();
         if constexpr (Rolling) {
-          const Vec3 xi = R * (ni + nj);
-          const double xlim = c.xi_crit * (1 + 1e-12), xn2 = xi.squaredNorm();
-          if (xn2 > xlim * xlim) [[unlikely]] {
-            const double xn = std::sqrt(xn2);
-            // Move the pointers by -e/r_i, -e/r_j (keeps zeta) so that |xi| = xi_crit.
-            const Vec3 e = (1 - c.xi_crit / xn) * xi;
-            ni = unit(ni - e / ri);
-            nj = unit(nj - e / rj);
-            moved = again = true;
-          }
+          const Vec3 xi = moved ? Vec3(R * (ni + nj)) : xi_raw;
+          // Slip work: mean spring force over the step times the slip (second order).
+          if (moved) dis_r += 0.5 * c.kr * (s.xi + xi).dot(xi_raw - xi);
+          wi = (c.kr * R) * xi;
+          wj = wi;
+          s.xi = xi;
         }
-        if (!again) break;
+        if constexpr (Sliding) {
+          // Unless a correction moved the pointers, the raw displacement is the final one.
+          Vec3 zeta0 = zeta0_raw;
+          const Vec3 zeta = moved ? sliding_disp(ni, nj, &zeta0) : zeta_raw;
+          if (moved) dis_s += 0.5 * c.ks * (s.zeta + zeta).dot(zeta_raw - zeta);
+          // Exact gradient of U_s = k_s |zeta|^2 / 2: conserves angular momentum.
+          f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * zeta;
+          wi += (c.ks * ri) * zeta;
+          wj -= (c.ks * rj) * zeta;
+          s.zeta = zeta;
+        }
+        ti = wi.cross(ni);
+        tj = wj.cross(nj);
       }
-      if (moved) {
-        s.ni = rotate(p.orient[i].conjugate(), ni);
-        s.nj = rotate(p.orient[j].conjugate(), nj);
+      if constexpr (Twisting) {
+        // Midpoint rule with the half-step spins: the rotation velocity Verlet actually applied.
+        double phi = s.phi + (created ? 0.0 : tau) * (p.angvel[i] - p.angvel[j]).dot(n);
+        if (std::abs(phi) > c.phi_crit) {
+          const double phic = std::copysign(c.phi_crit, phi);
+          dis_t += 0.5 * c.kt * (s.phi + phic) * (phi - phic);
+          phi = phic;
+        }
+        const Vec3 tt = (c.kt * phi) * n;
+        ti -= tt;
+        tj += tt;
+        s.phi = phi;
       }
-      // Torques: t_i = -n_i x (k_r R xi + k_s r_i zeta), t_j = -n_j x (k_r R xi - k_s r_j zeta),
-      // one cross product per side.
-      Vec3 wi = Vec3::Zero(), wj = Vec3::Zero();
-      if constexpr (Rolling) {
-        const Vec3 xi = moved ? Vec3(R * (ni + nj)) : xi_raw;
-        // Slip work: mean spring force over the step times the slip (second order).
-        if (moved) dis_r += 0.5 * c.kr * (s.xi + xi).dot(xi_raw - xi);
-        wi = (c.kr * R) * xi;
-        wj = wi;
-        s.xi = xi;
-      }
-      if constexpr (Sliding) {
-        // Unless a correction moved the pointers, the raw displacement is the final one.
-        Vec3 zeta0 = zeta0_raw;
-        const Vec3 zeta = moved ? sliding_disp(ni, nj, &zeta0) : zeta_raw;
-        if (moved) dis_s += 0.5 * c.ks * (s.zeta + zeta).dot(zeta_raw - zeta);
-        // Exact gradient of U_s = k_s |zeta|^2 / 2: conserves angular momentum.
-        f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * zeta;
-        wi += (c.ks * ri) * zeta;
-        wj -= (c.ks * rj) * zeta;
-        s.zeta = zeta;
-      }
-      ti = wi.cross(ni);
-      tj = wj.cross(nj);
-    }
-    if constexpr (Twisting) {
-      // Midpoint rule with the half-step spins: the rotation velocity Verlet actually applied.
-      double phi = s.phi + (created ? 0.0 : tau) * (p.angvel[i] - p.angvel[j]).dot(n);
-      if (std::abs(phi) > c.phi_crit) {
-        const double phic = std::copysign(c.phi_crit, phi);
-        dis_t += 0.5 * c.kt * (s.phi + phic) * (phi - phic);
-        phi = phic;
-      }
-      const Vec3 tt = (c.kt * phi) * n;
-      ti -= tt;
-      tj += tt;
-      s.phi = phi;
-    }
 
-    if (created && !first_eval) {
-      // Connection: -U of the new contact, less the work its forces did in this step (half a
-      // step at the end-of-step force). Nominal mean: -U_n(0) = +0.8466 F_c delta_c.
+      if (created && !first_eval) {
+        // Connection: -U of the new contact, less the work its forces did in this step (half a
+        // step at the end-of-step force). Nominal mean: -U_n(0) = +0.8466 F_c delta_c.
+        s.sx = sq;
+        dis_c += -stored_energy<Rolling, Sliding, Twisting>(c, s) -
+                 0.5 * dt * (f.dot(vrel) + ti.dot(p.angvel[i]) + tj.dot(p.angvel[j]));
+      }
       s.sx = sq;
-      dis_c += -stored_energy<Rolling, Sliding, Twisting>(c, s) -
-               0.5 * dt * (f.dot(vrel) + ti.dot(p.angvel[i]) + tj.dot(p.angvel[j]));
+      s.f = f;
+      s.ti = ti;
+      s.tj = tj;
+      s.fvis = fvis;
+      o.f = f + fvis * n;
+  };
+  const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
+  if (!batched) {
+    for (size_t k = k_begin; k < k_end; ++k) evaluate_pair(k);
+  } else {
+    for (size_t k0 = k_begin; k0 < k_end; k0 += adhesive::kBatch) {
+      const int lanes = int(std::min(k_end - k0, size_t(adhesive::kBatch)));
+      gather_batch<Viscous>(law, p, pairs, st, k0, lanes, in);
+      dis_v += adhesive::evaluate_batch<Rolling, Sliding, Twisting, Viscous>(bc, in, bo, lanes);
+      for (int l = 0; l < lanes; ++l) {
+        if (bo.ok[l] == 0) {
+          evaluate_pair(k0 + size_t(l));
+          continue;
+        }
+        store_lane<Rolling, Sliding, Twisting>(bo, l, st[k0 + size_t(l)], out[k0 + size_t(l)]);
+      }
     }
-    s.sx = sq;
-    s.f = f;
-    s.ti = ti;
-    s.tj = tj;
-    s.fvis = fvis;
-    o.f = f + fvis * n;
   }
   law.dis_[size_t(b)] = {dis_c, dis_r, dis_s, dis_t, dis_v};
   }
@@ -543,7 +637,11 @@ const Registrar reg{EnginePlugin{
      flag("twisting", true, "twisting resistance (k_t = (16/3) G_t a0^3)"),
      flag("viscous", true, "viscoelastic normal damping (needs t_vis > 0)"),
      real("jkr_tolerance", "1", 1e-12, 1e-16, 1e-3,
-          "relative tolerance of the Newton solve for the contact radius a(delta)")},
+          "relative tolerance of the Newton solve for the contact radius a(delta)"),
+     flag("vector_path", true,
+          "monodisperse scenes: evaluate the common case (bonded, no spring yielding) "
+          "vectorised; false: every contact by the general scalar code (same result to "
+          "round-off, slower)")},
     [](const Params& p) { return std::make_unique<AdhesiveFriction>(p); }}};
 
 }  // namespace
