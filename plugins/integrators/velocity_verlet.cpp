@@ -1,6 +1,7 @@
 // Velocity Verlet for translation and rotation of spheres (isotropic inertia).
 // begin_step: half kick with the forces of the previous evaluation, drift, rotate.
 // step:       closing half kick with the new forces, advance the clock, check for NaN.
+#include <algorithm>
 #include <cmath>
 
 #include "core/error.hpp"
@@ -12,6 +13,63 @@ namespace {
 
 // Below this many particles a parallel loop costs more in thread wake-ups than it saves.
 constexpr long kParallelMin = 4096;
+// Particles per piece of a parallel loop.
+constexpr long kChunk = 1024;
+
+// Particles [begin, end): half kick, drift, and the orientation update for turns of less than
+// 0.02 rad (larger ones are left unchanged and counted). Raw arrays (Vec3 and Quat are packed
+// doubles; Eigen stores a quaternion as x, y, z, w) and restrict so that it vectorises.
+long kick_drift_rotate(long begin, long end, double dt, double* __restrict x, double* __restrict v,
+                       double* __restrict w, double* __restrict q, const double* __restrict f,
+                       const double* __restrict t, const double* __restrict m,
+                       const double* __restrict inertia) {
+  const double h = 0.5 * dt;
+  long large_turns = 0;
+#pragma omp simd reduction(+ : large_turns)
+  for (long i = begin; i < end; ++i) {
+    const double km = h / m[i], ki = h / inertia[i];
+    const long a = 3 * i, b = a + 1, c = a + 2;
+    const double vx = v[a] + km * f[a], vy = v[b] + km * f[b], vz = v[c] + km * f[c];
+    const double wx = w[a] + ki * t[a], wy = w[b] + ki * t[b], wz = w[c] + ki * t[c];
+    v[a] = vx, v[b] = vy, v[c] = vz;
+    w[a] = wx, w[b] = wy, w[c] = wz;
+    x[a] += dt * vx, x[b] += dt * vy, x[c] += dt * vz;
+    // Rotation by |omega| dt about omega: the quaternion (cos a/2, sin(a/2) omega/|omega|).
+    // For a/2 < 0.01 (the usual case: |omega| dt ~ 1e-4) by Taylor series, exact to
+    // round-off, written as sin(a/2)/|omega| = (dt/2) (1 - (a/2)^2/6 ...) so that omega = 0
+    // needs no test; a larger turn is left to the caller (the identity here).
+    const double ha = h * std::sqrt(wx * wx + wy * wy + wz * wz), h2 = ha * ha;
+    const bool small = ha < 0.01;
+    large_turns += small ? 0 : 1;
+    const double sa = small ? h * (1 - h2 / 6 * (1 - h2 / 20 * (1 - h2 / 42))) : 0.0;
+    const double rw = small ? 1 - h2 / 2 * (1 - h2 / 12 * (1 - h2 / 30 * (1 - h2 / 56))) : 1.0;
+    const double rx = sa * wx, ry = sa * wy, rz = sa * wz;
+    const long k = 4 * i;
+    const double ox = q[k], oy = q[k + 1], oz = q[k + 2], ow = q[k + 3];
+    // (rw, r) * (ow, o) (Hamilton product), then normalised.
+    const double nx = rw * ox + rx * ow + ry * oz - rz * oy;
+    const double ny = rw * oy - rx * oz + ry * ow + rz * ox;
+    const double nz = rw * oz + rx * oy - ry * ox + rz * ow;
+    const double nw = rw * ow - rx * ox - ry * oy - rz * oz;
+    const double inv = 1 / std::sqrt(nx * nx + ny * ny + nz * nz + nw * nw);
+    q[k] = nx * inv, q[k + 1] = ny * inv, q[k + 2] = nz * inv, q[k + 3] = nw * inv;
+  }
+  return large_turns;
+}
+
+// Particles [begin, end): half kick.
+void kick(long begin, long end, double h, double* __restrict v, double* __restrict w,
+          const double* __restrict f, const double* __restrict t, const double* __restrict m,
+          const double* __restrict inertia) {
+#pragma omp simd
+  for (long i = begin; i < end; ++i) {
+    const double km = h / m[i], ki = h / inertia[i];
+    for (int c = 0; c < 3; ++c) {
+      v[3 * i + c] += km * f[3 * i + c];
+      w[3 * i + c] += ki * t[3 * i + c];
+    }
+  }
+}
 
 class VelocityVerlet final : public Engine {
  public:
@@ -27,33 +85,26 @@ class VelocityVerlet final : public Engine {
 
   void begin_step(Simulation& sim) override {
     auto& p = sim.scene.particles;
-    const double dt = sim.scene.dt, h = 0.5 * dt;
+    const double dt = sim.scene.dt;
     const long n = long(p.size());
-#pragma omp parallel for schedule(static) if (n > kParallelMin)
+    if (n == 0) return;
+    long large_turns = 0;
+#pragma omp parallel for schedule(static) reduction(+ : large_turns) if (n > kParallelMin)
+    for (long b = 0; b < n; b += kChunk)
+      large_turns += kick_drift_rotate(b, std::min(n, b + kChunk), dt, p.pos[0].data(),
+                                       p.vel[0].data(), p.angvel[0].data(),
+                                       p.orient[0].coeffs().data(), p.force[0].data(),
+                                       p.torque[0].data(), p.mass.data(), p.inertia.data());
+    if (large_turns == 0) return;
+    // The rare large turns, exactly.
     for (long i = 0; i < n; ++i) {
-      p.vel[i] += (h / p.mass[i]) * p.force[i];
-      p.angvel[i] += (h / p.inertia[i]) * p.torque[i];
-      p.pos[i] += dt * p.vel[i];
-      const double wn = p.angvel[i].norm();
-      const double angle = wn * dt;
-      if (angle > 0) {
-        // Rotation by angle about angvel: (cos a/2, sin a/2 axis). Small angles (the usual
-        // case: |omega| dt ~ 1e-4) by Taylor series, exact to round-off below a/2 = 0.01.
-        const double ha = 0.5 * angle;
-        double sh, ch;
-        if (ha < 0.01) {
-          const double h2 = ha * ha;
-          sh = ha * (1 - h2 / 6 * (1 - h2 / 20 * (1 - h2 / 42)));
-          ch = 1 - h2 / 2 * (1 - h2 / 12 * (1 - h2 / 30 * (1 - h2 / 56)));
-        } else {
-          sh = std::sin(ha), ch = std::cos(ha);
-        }
-        const double sa = sh / wn;  // sin(a/2) times the unit axis
-        const Quat turn(ch, sa * p.angvel[i].x(), sa * p.angvel[i].y(), sa * p.angvel[i].z());
-        Quat q = turn * p.orient[i];
-        q.coeffs() *= 1 / q.coeffs().norm();
-        p.orient[i] = q;
-      }
+      const double wn = p.angvel[i].norm(), ha = 0.5 * wn * dt;
+      if (!(ha >= 0.01)) continue;
+      const double sa = std::sin(ha) / wn;
+      const Quat turn(std::cos(ha), sa * p.angvel[i].x(), sa * p.angvel[i].y(), sa * p.angvel[i].z());
+      Quat qn = turn * p.orient[i];
+      qn.coeffs() *= 1 / qn.coeffs().norm();
+      p.orient[i] = qn;
     }
   }
 
@@ -61,10 +112,11 @@ class VelocityVerlet final : public Engine {
     auto& p = sim.scene.particles;
     const double h = 0.5 * sim.scene.dt;
     const long n = long(p.size());
+    if (n > 0) {
 #pragma omp parallel for schedule(static) if (n > kParallelMin)
-    for (long i = 0; i < n; ++i) {
-      p.vel[i] += (h / p.mass[i]) * p.force[i];
-      p.angvel[i] += (h / p.inertia[i]) * p.torque[i];
+      for (long b = 0; b < n; b += kChunk)
+        kick(b, std::min(n, b + kChunk), h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(),
+             p.torque[0].data(), p.mass.data(), p.inertia.data());
     }
     sim.scene.time += sim.scene.dt;
     ++sim.scene.step;
