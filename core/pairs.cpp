@@ -7,6 +7,10 @@ uint64_t key(uint32_t i, uint32_t j) { return (uint64_t(i) << 32) | j; }
 }  // namespace
 
 void PairList::rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t n_particles) {
+  rebuild_from(pairs, n_particles);
+}
+
+void PairList::rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles) {
   // Bonded pairs always survive, whatever the collider saw. They come in table order (sorted),
   // so a collider that hands its pairs sorted costs a linear merge instead of a sort.
   const auto listed = std::ptrdiff_t(pairs.size());
@@ -19,18 +23,18 @@ void PairList::rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t 
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
 
   // Old pairs are sorted by (first, second) too: a merge finds each new pair's old index.
-  std::vector<int64_t> from(pairs.size(), -1);
+  from_.assign(pairs.size(), -1);
   size_t o = 0;
   for (size_t k = 0; k < pairs.size(); ++k) {
     const uint64_t want = key(pairs[k].first, pairs[k].second);
     while (o < size() && key(first[o], second[o]) < want) ++o;
-    if (o < size() && key(first[o], second[o]) == want) from[k] = int64_t(o);
+    if (o < size() && key(first[o], second[o]) == want) from_[k] = int64_t(o);
   }
-  std::vector<uint8_t> new_bonded(pairs.size(), 0);
+  bonded_scratch_.assign(pairs.size(), 0);
   for (size_t k = 0; k < pairs.size(); ++k)
-    if (from[k] >= 0) new_bonded[k] = bonded[size_t(from[k])];
-  bonded.swap(new_bonded);
-  for (auto& [name, s] : states_) s->remap(from, nullptr);
+    if (from_[k] >= 0) bonded_scratch_[k] = bonded[size_t(from_[k])];
+  bonded.swap(bonded_scratch_);
+  for (auto& [name, s] : states_) s->remap(from_, nullptr);
 
   first.resize(pairs.size());
   second.resize(pairs.size());
@@ -44,10 +48,10 @@ void PairList::reindex(size_t n) {
   for (size_t k = 0; k < size(); ++k) ++offsets_[first[k] + 1], ++offsets_[second[k] + 1];
   for (size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
   incident_.resize(2 * size());
-  std::vector<uint32_t> fill(offsets_.begin(), offsets_.end() - 1);
+  fill_.assign(offsets_.begin(), offsets_.end() - 1);
   for (size_t k = 0; k < size(); ++k) {  // k ascending, so each particle's list is sorted
-    incident_[fill[first[k]]++] = uint32_t(k);
-    incident_[fill[second[k]]++] = uint32_t(k);
+    incident_[fill_[first[k]]++] = uint32_t(k);
+    incident_[fill_[second[k]]++] = uint32_t(k);
   }
 }
 

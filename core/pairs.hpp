@@ -68,14 +68,18 @@ class PairState final : public PairStateBase {
   std::vector<T> data;
   // A state type with a flip() member is told when its pair's particles swap roles.
   void remap(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped) override {
-    std::vector<T> out(from.size());
+    // Into the spare array of the last remap (no allocation, no fresh pages once sizes settle).
+    spare_.resize(from.size());
     for (size_t k = 0; k < from.size(); ++k) {
-      if (from[k] < 0) continue;
-      out[k] = std::move(data[size_t(from[k])]);
+      if (from[k] < 0) {
+        spare_[k] = T{};
+        continue;
+      }
+      spare_[k] = std::move(data[size_t(from[k])]);
       if constexpr (requires(T& t) { t.flip(); })
-        if (flipped && (*flipped)[k]) out[k].flip();
+        if (flipped && (*flipped)[k]) spare_[k].flip();
     }
-    data.swap(out);
+    data.swap(spare_);
   }
   const std::type_info& type() const override { return typeid(T); }
 
@@ -103,6 +107,9 @@ class PairState final : public PairStateBase {
       if (data.size() != n) throw Error("pair state has the wrong length", "PairState");
     }
   }
+
+ private:
+  std::vector<T> spare_;
 };
 
 class PairList {
@@ -116,6 +123,9 @@ class PairList {
   // Replaces the pairs by `pairs` (each (i, j) with i < j, sorted, unique) merged with every
   // currently bonded pair; states follow their pair. Rebuilds the per-particle index.
   void rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t n_particles);
+  // The same, working in the caller's array (its contents are used up, its capacity is kept
+  // for the next build: a collider that rebuilds often then does not allocate).
+  void rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles);
 
   // Per-pair state of type T under `key`, created on first use, sized like the table.
   template <class T>
@@ -149,6 +159,10 @@ class PairList {
   void reindex(size_t n_particles);
   std::map<std::string, std::unique_ptr<PairStateBase>> states_;
   std::vector<uint32_t> offsets_, incident_;
+  // Scratch of rebuild() and reindex(), kept so that a rebuild does not allocate.
+  std::vector<int64_t> from_;
+  std::vector<uint8_t> bonded_scratch_;
+  std::vector<uint32_t> fill_;
   uint64_t generation_ = 0;
 };
 

@@ -178,7 +178,8 @@ class LinkedCells final : public Engine {
     for (const auto& f : found_)
       for (const auto& pr : f) ++count_[pr.first + 1];
     for (size_t i = 0; i < n; ++i) count_[i + 1] += count_[i];
-    PairVec pairs(m);
+    PairVec& pairs = pairs_;
+    pairs.resize(m);
     for (const auto& f : found_)
       for (const auto& pr : f) pairs[count_[pr.first]++] = pr;
     // count_[i] is now the end of i's run; runs start at count_[i - 1].
@@ -188,7 +189,7 @@ class LinkedCells final : public Engine {
         for (size_t q = k; q > b && pairs[q].second < pairs[q - 1].second; --q)
           std::swap(pairs[q], pairs[q - 1]);
     }
-    sim.scene.pairs.rebuild(std::move(pairs), n);
+    sim.scene.pairs.rebuild_from(pairs, n);
     generation_ = sim.scene.pairs.generation();
     ref_ = p.pos;
     ++builds_;
@@ -247,6 +248,7 @@ class LinkedCells final : public Engine {
   std::vector<Vec3> spos_;
   std::vector<double> srad_;
   std::vector<PairVec> found_;
+  PairVec pairs_;  // the sorted list handed to PairList::rebuild_from
 };
 
 const Registrar reg{EnginePlugin{
