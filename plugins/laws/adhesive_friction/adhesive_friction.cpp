@@ -47,12 +47,14 @@ struct ContactState {
   }
 };
 
-// What one pair contributes this evaluation: the total force on i (on j: minus it); the torques
-// on i and j are the state's ti, tj (zero for a pair not in contact). Gathered per particle in
-// ascending pair order (PairList CSR), so the sums are the same as a serial loop's, whatever the
-// number of threads.
+// What one pair contributes this evaluation: the total force on i (on j: minus it) and the
+// torques on i and j (zero for a pair not in contact). Gathered per particle in ascending pair
+// order (PairList CSR), so the sums are the same as a serial loop's, whatever the number of
+// threads. (A compact array of its own: the gather visits a particle's pairs in scattered
+// order, and reading the torques from the much larger ContactState missed the cache.)
 struct PairOut {
-  Vec3 f;
+  Vec3 f, ti, tj;
+  void clear() { f.setZero(), ti.setZero(), tj.setZero(); }
 };
 // Pairs per block of the parallel loop; energies are summed per block, then over blocks in
 // order, so the booked energies do not depend on the thread count either.
@@ -313,12 +315,24 @@ adhesive::BatchConst batch_constants(const AdhesiveFriction& law, double tau, do
 }
 
 // Lanes [0, lanes) of a batch from pairs k0, k0 + 1, ...
+constexpr size_t kPrefetch = 16;
 template <bool Viscous>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
                   const std::vector<ContactState>& st, size_t k0, int lanes, adhesive::BatchIn& in) {
+  const size_t m = pairs.size();
   for (int l = 0; l < lanes; ++l) {
     const size_t k = k0 + size_t(l);
     const uint32_t i = pairs.first[k], j = pairs.second[k];
+    // The second particles of a pair are scattered (the first ones come in order, which the
+    // hardware prefetcher follows): fetch those a few pairs ahead.
+    if (k + kPrefetch < m) {
+      const uint32_t jn = pairs.second[k + kPrefetch];
+      __builtin_prefetch(&p.pos[jn]);
+      __builtin_prefetch(&p.vel[jn]);
+      __builtin_prefetch(&p.angvel[jn]);
+      __builtin_prefetch(&p.orient[jn]);
+      if constexpr (Viscous) __builtin_prefetch(&law.acc_[jn]);
+    }
     in.bonded[l] = pairs.bonded[k];
     const Vec3 d = p.pos[i] - p.pos[j], v = p.vel[i] - p.vel[j];
     in.dx[l] = d.x(), in.dy[l] = d.y(), in.dz[l] = d.z();
@@ -353,6 +367,8 @@ void store_lane(const adhesive::BatchOut& b, int l, ContactState& s, PairOut& o)
   s.tj = Vec3(b.tjx[l], b.tjy[l], b.tjz[l]);
   s.fvis = b.fvis[l];
   o.f = Vec3(b.ftx[l], b.fty[l], b.ftz[l]);
+  o.ti = s.ti;
+  o.tj = s.tj;
 }
 
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
@@ -394,7 +410,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
       if (!pairs.bonded[k]) {
         // Clearly apart (the exact test below decides near touching): nothing to do.
         if (d.squaredNorm() > sum_r * sum_r * (1 + 1e-9)) {
-          o.f.setZero();
+          o.clear();
           return;
         }
       }
@@ -402,7 +418,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
       ContactState& s = st[k];
       if (!pairs.bonded[k]) {
         if (delta < 0) {
-          o.f.setZero();
+          o.clear();
           return;
         }
       }
@@ -428,7 +444,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
         pairs.bonded[k] = 0;
         s = ContactState{};
-        o.f.setZero();
+        o.clear();
         return;
       }
 
@@ -549,6 +565,8 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
       s.tj = tj;
       s.fvis = fvis;
       o.f = f + fvis * n;
+      o.ti = ti;
+      o.tj = tj;
   };
   const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
   if (!batched) {
@@ -589,10 +607,10 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         const PairOut& o = out[k];
         if (first[k] == uint32_t(i)) {
           f += o.f;
-          if constexpr (kRot) t += st[k].ti;
+          if constexpr (kRot) t += o.ti;
         } else {
           f -= o.f;
-          if constexpr (kRot) t += st[k].tj;
+          if constexpr (kRot) t += o.tj;
         }
       }
       p.force[i] = f;
