@@ -144,15 +144,26 @@ class LinkedCells final : public Engine {
           mine.emplace_back(std::min(i, j), std::max(i, j));
         }
       };
-      auto cells_in = [&](uint64_t from, uint64_t to, uint32_t& b0, uint32_t& b1) {
-        const auto it = std::lower_bound(cell_key_.begin(), cell_key_.end(), from);
-        auto end = it;
-        while (end != cell_key_.end() && *end <= to) ++end;
-        b0 = cell_start_[size_t(it - cell_key_.begin())];
-        b1 = cell_start_[size_t(end - cell_key_.begin())];
+      // Occupied cells with keys in [from, to]. Consecutive cells look at increasing keys in
+      // each column, so a cursor per column walks forward (a binary search only where a
+      // thread's run of cells starts).
+      size_t cursor[4] = {0, 0, 0, 0};
+      long last = -2;
+      auto cells_in = [&](int col, uint64_t from, uint64_t to, bool fresh, uint32_t& b0, uint32_t& b1) {
+        size_t& it = cursor[col];
+        if (fresh)
+          it = size_t(std::lower_bound(cell_key_.begin(), cell_key_.end(), from) - cell_key_.begin());
+        else
+          while (it < cell_key_.size() && cell_key_[it] < from) ++it;
+        size_t end = it;
+        while (end < cell_key_.size() && cell_key_[end] <= to) ++end;
+        b0 = cell_start_[it];
+        b1 = cell_start_[end];
       };
 #pragma omp for schedule(dynamic, 512)
       for (long c = 0; c < nc; ++c) {
+        const bool fresh = c != last + 1;
+        last = c;
         const uint64_t key = cell_key_[size_t(c)];
         const uint32_t a0 = cell_start_[size_t(c)], a1 = cell_start_[size_t(c) + 1];
         for (uint32_t a = a0; a < a1; ++a)
@@ -162,9 +173,9 @@ class LinkedCells final : public Engine {
           for (uint32_t a = a0; a < a1; ++a)
             for (uint32_t b = a1; b < b1; ++b) test(a, b);
         }
-        for (uint64_t off : column) {
+        for (int col = 0; col < 4; ++col) {
           uint32_t b0, b1;
-          cells_in(key + off - 1, key + off + 1, b0, b1);
+          cells_in(col, key + column[col] - 1, key + column[col] + 1, fresh, b0, b1);
           for (uint32_t a = a0; a < a1; ++a)
             for (uint32_t b = b0; b < b1; ++b) test(a, b);
         }
