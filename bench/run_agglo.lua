@@ -4,9 +4,11 @@
 --
 --   agglo run bench/run_agglo.lua file=two.txt steps=2000 [dt=1.368e-11] [warmup=50]
 --                                 [repeat=1] [out=timing.json] [skin=0.1] [sort_every=0]
---                                 [segments=1]
+--                                 [segments=1] [fragments=false]
 -- `repeat` runs the same steps that many times from the same start (fresh simulation each
 -- time) and reports the minimum wall time (the machine is shared: noise only adds time).
+-- `fragments=true` also reports the fragments and growth efficiency at the end (a whole
+-- collision run this way is the paper-size timing run of docs/performance.md).
 local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/../scenes/lib/?.lua;" .. package.path
 local ice = require("ice")
@@ -21,7 +23,7 @@ local segments = arg.segments or 1    -- >1: report each of that many pieces of 
 local seg = {}
 local grains = agglo.io.read_particles{ file = file, density = ice.density }
 
-local best, times, info = math.huge, {}, nil
+local best, times, info, info_fragments = math.huge, {}, nil, nil
 for rep = 1, reps do
   local sim = agglo.simulation{ dt = dt }
   sim:add_particles(grains)
@@ -55,6 +57,12 @@ for rep = 1, reps do
   times[#times + 1] = wall
   if wall < best then best = wall end
   local e = sim:energy()
+  if arg.fragments then
+    local f = agglo.analysis.fragments(sim, {})
+    print(string.format("  fragments %d, largest %d, second %d, third %d, f_gro %.3f",
+                        f.n_fragments, f.n_largest, f.n_second, f.n_third, f.f_gro))
+    info_fragments = f
+  end
   info = { contacts_initial = c0, contacts_final = sim:contacts(),
            kinetic_final = e["kinetic.translational"] + e["kinetic.rotational"],
            ledger_total = e.total }
@@ -68,7 +76,7 @@ local r = { code = "agglo", n_particles = n, steps = steps, dt = dt, warmup = wa
             seconds_per_particle_step = best / (n * steps),
             contacts_initial = info.contacts_initial, contacts_final = info.contacts_final,
             kinetic_final = info.kinetic_final, ledger_total = info.ledger_total,
-            segments = #seg > 0 and seg or nil }
+            segments = #seg > 0 and seg or nil, fragments = info_fragments }
 if arg.out then agglo.write_json(arg.out, r) end
 print(string.format("agglo: %d grains, %d steps, threads %s: %.3f s (min of %d), %.4g us per particle-step, contacts %d -> %d",
                     n, steps, os.getenv("OMP_NUM_THREADS") or "default", best, reps,

@@ -74,8 +74,14 @@ void Simulation::setup() {
 
 void Simulation::clear_forces() {
   auto& p = scene.particles;
-  std::fill(p.force.begin(), p.force.end(), Vec3::Zero());
-  std::fill(p.torque.begin(), p.torque.end(), Vec3::Zero());
+  const long n = long(p.size());
+  // Split like the engines' static particle loops, so that each thread clears the forces it
+  // will accumulate (no cache lines moved between cores); a serial fill below that size.
+#pragma omp parallel for schedule(static) if (n > 4096)
+  for (long i = 0; i < n; ++i) {
+    p.force[size_t(i)].setZero();
+    p.torque[size_t(i)].setZero();
+  }
 }
 
 void Simulation::step() {

@@ -20,101 +20,21 @@
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
 #include "plugins/laws/adhesive_friction/batch.hpp"
+#include "plugins/laws/adhesive_friction/contact.hpp"
 #include "plugins/laws/adhesive_friction/jkr.hpp"
+#include "plugins/laws/adhesive_friction/scalar_pair.hpp"
 
 namespace agglo {
 namespace {
 
-using jkr::kPi;
+using namespace adhesive;
 
-// Per-contact history (lab-frame vectors refer to the last evaluation).
-struct ContactState {
-  Vec3 ni = Vec3::Zero(), nj = Vec3::Zero();      // contact pointers in the body frames of i, j
-  Vec3 xi = Vec3::Zero(), zeta = Vec3::Zero();    // rolling / sliding displacement after correction
-  Vec3 f = Vec3::Zero();                          // conservative force on i (JKR + sliding)
-  Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();      // torques on i and j (gathered from here)
-  double sx = 0;      // sqrt(contact radius / a0): the Newton variable (warm start)
-  double phi = 0;     // twisting angle (rad) after correction
-  double fvis = 0;    // viscous normal force (N, repulsive > 0)
-  // The stored energy U_n + U_r + U_s + U_t is recomputed from x, xi, zeta, phi where needed
-  // (contact breaking, measure_energy): no per-step booking.
-  // The pair's particles swapped roles (renumbering): i <-> j, n_c -> -n_c.
-  void flip() {
-    std::swap(ni, nj);
-    std::swap(ti, tj);
-    zeta = -zeta;
-    f = -f;
-  }
-};
-
-// What one pair contributes this evaluation: the total force on i (on j: minus it) and the
-// torques on i and j (zero for a pair not in contact). Gathered per particle in ascending pair
-// order (PairList CSR), so the sums are the same as a serial loop's, whatever the number of
-// threads. (A compact array of its own: the gather visits a particle's pairs in scattered
-// order, and reading the torques from the much larger ContactState missed the cache.)
-struct PairOut {
-  Vec3 f, ti, tj;
-  void clear() { f.setZero(), ti.setZero(), tj.setZero(); }
-};
 // Pairs per block of the parallel loop; energies are summed per block, then over blocks in
 // order, so the booked energies do not depend on the thread count either.
 constexpr size_t kBlock = 512;
 // Below this many pairs (particles) a parallel loop costs more in thread wake-ups than it saves.
 constexpr size_t kParallelPairs = 4096;
 constexpr long kParallelMin = 4096;
-
-// Constants of one contact (single material; they depend on the reduced radius only).
-struct PairConst {
-  jkr::Contact c;
-  double u_scale = 0;   // 4 6^{1/3} F_c delta_c
-  double kr = 0, ks = 0, kt = 0;
-  double xi_crit = 0, zeta_crit = 0, phi_crit = 0;
-  double cv = 0;        // viscous coefficient 2 E* T_vis / nu^2 (N s m^-2)
-};
-
-struct Material {
-  double gamma, young, poisson, t_vis, xi_crit, zeta_crit_override, phi_crit_override;
-  double estar, gstar, gtwist;
-  double tol;
-  PairConst make(double R) const {
-    PairConst p;
-    p.c = jkr::Contact(R, estar, gamma);
-    p.u_scale = 4 * jkr::kCbrt6 * p.c.energy_unit;
-    p.kr = 4 * p.c.Fc / R;
-    p.ks = 8 * p.c.a0 * gstar;
-    p.kt = (16.0 / 3.0) * gtwist * p.c.a0 * p.c.a0 * p.c.a0;
-    p.xi_crit = xi_crit;
-    p.zeta_crit = zeta_crit_override > 0 ? zeta_crit_override : (2 - poisson) * p.c.a0 / (16 * kPi);
-    p.phi_crit = phi_crit_override > 0 ? phi_crit_override : 1 / (16 * kPi);
-    p.cv = 2 * estar * t_vis / (poisson * poisson);
-    return p;
-  }
-};
-
-// q v q^-1 for a unit quaternion, inlined (Eigen's formula: t = 2 q.vec x v,
-// v' = v + w t + q.vec x t).
-[[gnu::always_inline]] inline Vec3 rotate(const Quat& q, const Vec3& v) {
-  const double qx = q.x(), qy = q.y(), qz = q.z(), qw = q.w();
-  const double tx = 2 * (qy * v.z() - qz * v.y());
-  const double ty = 2 * (qz * v.x() - qx * v.z());
-  const double tz = 2 * (qx * v.y() - qy * v.x());
-  return Vec3(v.x() + qw * tx + (qy * tz - qz * ty), v.y() + qw * ty + (qz * tx - qx * tz),
-              v.z() + qw * tz + (qx * ty - qy * tx));
-}
-
-// v / |v| with one division (Eigen's normalized() divides each component).
-[[gnu::always_inline]] inline Vec3 unit(const Vec3& v) { return v * (1 / std::sqrt(v.squaredNorm())); }
-
-// Stored energy of a contact from its state: U_n(x) + k_r |xi|^2/2 + k_s |zeta|^2/2 + k_t phi^2/2
-// (the enabled springs only).
-template <bool Rolling, bool Sliding, bool Twisting>
-inline double stored_energy(const PairConst& c, const ContactState& s) {
-  double u = c.c.energy(s.sx * s.sx);
-  if constexpr (Rolling) u += 0.5 * c.kr * s.xi.squaredNorm();
-  if constexpr (Sliding) u += 0.5 * c.ks * s.zeta.squaredNorm();
-  if constexpr (Twisting) u += 0.5 * c.kt * s.phi * s.phi;
-  return u;
-}
 
 class AdhesiveFriction;
 using KernelFn = void (*)(AdhesiveFriction&, Simulation&);
@@ -291,9 +211,9 @@ class AdhesiveFriction final : public Engine {
 
 // The batch's constants: the monodisperse pair's, the squared spring limits with the scalar
 // code's 1e-12 margin, and the step's times.
-adhesive::BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
+BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
   const PairConst& c = law.mono_c_;
-  adhesive::BatchConst b{};
+  BatchConst b{};
   b.r = law.mono_r_;
   b.sum_r = 2 * law.mono_r_;
   b.R = c.c.R;
@@ -305,6 +225,7 @@ adhesive::BatchConst batch_constants(const AdhesiveFriction& law, double tau, do
   b.rhs_min = jkr::kRhsBreak;
   b.tol = law.m_.tol;
   b.kr = c.kr, b.ks = c.ks, b.kt = c.kt, b.cv = c.cv;
+  b.xi_crit = c.xi_crit, b.zeta_crit = c.zeta_crit;
   const double xlim = c.xi_crit * (1 + 1e-12), zlim = c.zeta_crit * (1 + 1e-12);
   b.xi_lim2 = xlim * xlim;
   b.zeta_lim2 = zlim * zlim;
@@ -318,7 +239,7 @@ adhesive::BatchConst batch_constants(const AdhesiveFriction& law, double tau, do
 constexpr size_t kPrefetch = 16;
 template <bool Viscous>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
-                  const std::vector<ContactState>& st, size_t k0, int lanes, adhesive::BatchIn& in) {
+                  const std::vector<ContactState>& st, size_t k0, int lanes, BatchIn& in) {
   const size_t m = pairs.size();
   for (int l = 0; l < lanes; ++l) {
     const size_t k = k0 + size_t(l);
@@ -351,13 +272,30 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     in.nix[l] = s.ni.x(), in.niy[l] = s.ni.y(), in.niz[l] = s.ni.z();
     in.njx[l] = s.nj.x(), in.njy[l] = s.nj.y(), in.njz[l] = s.nj.z();
     in.sx[l] = s.sx, in.phi[l] = s.phi, in.fvis[l] = s.fvis;
+    in.xpx[l] = s.xi.x(), in.xpy[l] = s.xi.y(), in.xpz[l] = s.xi.z();
+    in.zpx[l] = s.zeta.x(), in.zpy[l] = s.zeta.y(), in.zpz[l] = s.zeta.z();
+  }
+  // Padding: lanes that are not bonded (never ok), with harmless finite values.
+  for (int l = lanes; l < kBatch; ++l) {
+    double* const fields[] = {in.dx, in.dy, in.dz, in.vx, in.vy, in.vz, in.ax, in.ay, in.az,
+                              in.wix, in.wiy, in.wiz, in.wjx, in.wjy, in.wjz, in.qix, in.qiy,
+                              in.qiz, in.qjx, in.qjy, in.qjz, in.nix, in.niy, in.niz, in.njx,
+                              in.njy, in.njz, in.phi, in.fvis, in.xpx, in.xpy, in.xpz, in.zpx,
+                              in.zpy, in.zpz, in.bonded};
+    for (double* f : fields) f[l] = 0;
+    in.dx[l] = 1, in.qiw[l] = 1, in.qjw[l] = 1, in.sx[l] = 1;
   }
 }
 
-// An ok lane's results into the contact's state and the pair's output (the pointers did not
-// move).
+// An ok lane's results into the contact's state and the pair's output.
 template <bool Rolling, bool Sliding, bool Twisting>
-void store_lane(const adhesive::BatchOut& b, int l, ContactState& s, PairOut& o) {
+void store_lane(const BatchOut& b, int l, ContactState& s, PairOut& o) {
+  if constexpr (Rolling || Sliding) {
+    if (b.moved[l] != 0) {
+      s.ni = Vec3(b.bix[l], b.biy[l], b.biz[l]);
+      s.nj = Vec3(b.bjx[l], b.bjy[l], b.bjz[l]);
+    }
+  }
   if constexpr (Rolling) s.xi = Vec3(b.xix[l], b.xiy[l], b.xiz[l]);
   if constexpr (Sliding) s.zeta = Vec3(b.zx[l], b.zy[l], b.zz[l]);
   if constexpr (Twisting) s.phi = b.phi[l];
@@ -391,201 +329,36 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const long lnb = long(nb);
   // Monodisperse scenes take the vectorised common path (batch.hpp) first.
   const bool batched = law.mono_ && law.vector_path_;
-  const adhesive::BatchConst bc = batch_constants(law, tau, h);
+  const BatchConst bc = batch_constants(law, tau, h);
+  const PairLoop ctx{p, pairs, st, out, law.mono_ ? &law.mono_c_ : nullptr, &law.m_,
+                     Viscous ? law.acc_.data() : nullptr, dt, h, tau, tol, first_eval};
 
 #pragma omp parallel for schedule(dynamic, 1) if (m > kParallelPairs)
   for (long b = 0; b < lnb; ++b) {
-  double dis_c = 0, dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
+  BlockSums sums;
   PairConst scratch;  // polydisperse scenes: this pair's constants
-  adhesive::BatchIn in;
-  adhesive::BatchOut bo;
-  // The general evaluation of pair k: every case (creation, breaking, yielding springs,
-  // polydisperse constants).
-  auto evaluate_pair = [&](size_t k) {
-      const uint32_t i = pairs.first[k], j = pairs.second[k];
-      const double ri = p.radius[i], rj = p.radius[j];
-      const Vec3 d = p.pos[i] - p.pos[j];
-      const double sum_r = ri + rj;
-      PairOut& o = out[k];
-      if (!pairs.bonded[k]) {
-        // Clearly apart (the exact test below decides near touching): nothing to do.
-        if (d.squaredNorm() > sum_r * sum_r * (1 + 1e-9)) {
-          o.clear();
-          return;
-        }
-      }
-      const double dist = d.norm(), delta = sum_r - dist;
-      ContactState& s = st[k];
-      if (!pairs.bonded[k]) {
-        if (delta < 0) {
-          o.clear();
-          return;
-        }
-      }
-      // Single material: a monodisperse scene uses the constants computed at setup.
-      const PairConst& c = law.mono_ ? law.mono_c_ : (scratch = law.m_.make(ri * rj / sum_r), scratch);
-      const double inv_dist = 1 / dist;  // one division, then products
-      const Vec3 n = d * inv_dist;
-      const Vec3 vrel = p.vel[i] - p.vel[j];
-      bool created = false;
-      if (!pairs.bonded[k]) {
-        // Contact creation: pointers at zero tangential displacement.
-        s = ContactState{};
-        s.ni = rotate(p.orient[i].conjugate(), Vec3(-n));
-        s.nj = rotate(p.orient[j].conjugate(), n);
-        s.sx = 1.0;
-        pairs.bonded[k] = 1;
-        created = true;
-      } else if (delta < -c.c.delta_c) {
-        // Breaking: the stored energy is lost, less the work the contact's last forces did in
-        // this step (velocity Verlet applied them for half the step); the viscous force likewise.
-        dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s) -
-                 0.5 * tau * (s.f.dot(vrel) + s.ti.dot(p.angvel[i]) + s.tj.dot(p.angvel[j]));
-        if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
-        pairs.bonded[k] = 0;
-        s = ContactState{};
-        o.clear();
-        return;
-      }
-
-      // Normal: JKR + viscous.
-      const double sq = c.c.solve_s_warm(delta, s.sx, tol), x = sq * sq;
-      const double fjkr = c.c.force(x, sq);
-      double fvis = 0;
-      if constexpr (Viscous) {
-        // End-of-step estimate of the normal relative velocity (second order).
-        const Vec3 vend = vrel + h * (law.acc_[i] - law.acc_[j]);
-        fvis = c.cv * x * c.c.a0 * (-n.dot(vend));
-        const double rate_half = -n.dot(vrel);
-        dis_v += 0.5 * (created ? (first_eval ? 0.0 : dt) : tau) * ((created ? 0.0 : s.fvis) + fvis) * rate_half;
-      }
-      Vec3 f = fjkr * n, ti = Vec3::Zero(), tj = Vec3::Zero();
-
-      if constexpr (Rolling || Sliding) {
-        // The body-frame pointers are unit vectors and a unit quaternion keeps lengths (to
-        // round-off, which does not accumulate: they are rotated afresh from the body frame each
-        // evaluation and renormalised whenever a correction moves them).
-        Vec3 ni = rotate(p.orient[i], s.ni);
-        Vec3 nj = rotate(p.orient[j], s.nj);
-        auto sliding_disp = [&](const Vec3& a, const Vec3& b, Vec3* zeta0) {
-          const Vec3 z0 = ri * a - rj * b + sum_r * n;
-          if (zeta0) *zeta0 = z0;
-          return Vec3(z0 - z0.dot(n) * n);
-        };
-        const double R = c.c.R;
-        Vec3 zeta_raw = Vec3::Zero(), xi_raw = Vec3::Zero(), zeta0_raw = Vec3::Zero();
-        bool moved = false;
-        if constexpr (Sliding) zeta_raw = sliding_disp(ni, nj, &zeta0_raw);
-        if constexpr (Rolling) xi_raw = R * (ni + nj);
-        // Pointer corrections, sliding then rolling. Renormalising the pointers perturbs the
-        // displacements at second order, so repeat until both are within their limits (to 1e-12
-        // relative; usually one pass, at most a few): a repeated evaluation then changes nothing.
-        for (int pass = 0; pass < 4; ++pass) {
-          bool again = false;
-          if constexpr (Sliding) {
-            const Vec3 zeta = pass == 0 ? zeta_raw : sliding_disp(ni, nj, nullptr);
-            // Squared norms first: no square root unless the spring yields.
-            const double zlim = c.zeta_crit * (1 + 1e-12), zn2 = zeta.squaredNorm();
-            if (zn2 > zlim * zlim) [[unlikely]] {
-              const double zn = std::sqrt(zn2);
-              // Move both pointers oppositely (keeps xi) so that |zeta| = zeta_crit.
-              const Vec3 e = (1 - c.zeta_crit / zn) / sum_r * zeta;
-              ni = unit(ni - e);
-              nj = unit(nj + e);
-              moved = again = true;
-            }
-          }
-          if constexpr (Rolling) {
-            const Vec3 xi = R * (ni + nj);
-            const double xlim = c.xi_crit * (1 + 1e-12), xn2 = xi.squaredNorm();
-            if (xn2 > xlim * xlim) [[unlikely]] {
-              const double xn = std::sqrt(xn2);
-              // Move the pointers by -e/r_i, -e/r_j (keeps zeta) so that |xi| = xi_crit.
-              const Vec3 e = (1 - c.xi_crit / xn) * xi;
-              ni = unit(ni - e / ri);
-              nj = unit(nj - e / rj);
-              moved = again = true;
-            }
-          }
-          if (!again) break;
-        }
-        if (moved) {
-          s.ni = rotate(p.orient[i].conjugate(), ni);
-          s.nj = rotate(p.orient[j].conjugate(), nj);
-        }
-        // Torques: t_i = -n_i x (k_r R xi + k_s r_i zeta), t_j = -n_j x (k_r R xi - k_s r_j zeta),
-        // one cross product per side.
-        Vec3 wi = Vec3::Zero(), wj = Vec3::Zero();
-        if constexpr (Rolling) {
-          const Vec3 xi = moved ? Vec3(R * (ni + nj)) : xi_raw;
-          // Slip work: mean spring force over the step times the slip (second order).
-          if (moved) dis_r += 0.5 * c.kr * (s.xi + xi).dot(xi_raw - xi);
-          wi = (c.kr * R) * xi;
-          wj = wi;
-          s.xi = xi;
-        }
-        if constexpr (Sliding) {
-          // Unless a correction moved the pointers, the raw displacement is the final one.
-          Vec3 zeta0 = zeta0_raw;
-          const Vec3 zeta = moved ? sliding_disp(ni, nj, &zeta0) : zeta_raw;
-          if (moved) dis_s += 0.5 * c.ks * (s.zeta + zeta).dot(zeta_raw - zeta);
-          // Exact gradient of U_s = k_s |zeta|^2 / 2: conserves angular momentum.
-          f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * zeta;
-          wi += (c.ks * ri) * zeta;
-          wj -= (c.ks * rj) * zeta;
-          s.zeta = zeta;
-        }
-        ti = wi.cross(ni);
-        tj = wj.cross(nj);
-      }
-      if constexpr (Twisting) {
-        // Midpoint rule with the half-step spins: the rotation velocity Verlet actually applied.
-        double phi = s.phi + (created ? 0.0 : tau) * (p.angvel[i] - p.angvel[j]).dot(n);
-        if (std::abs(phi) > c.phi_crit) {
-          const double phic = std::copysign(c.phi_crit, phi);
-          dis_t += 0.5 * c.kt * (s.phi + phic) * (phi - phic);
-          phi = phic;
-        }
-        const Vec3 tt = (c.kt * phi) * n;
-        ti -= tt;
-        tj += tt;
-        s.phi = phi;
-      }
-
-      if (created && !first_eval) {
-        // Connection: -U of the new contact, less the work its forces did in this step (half a
-        // step at the end-of-step force). Nominal mean: -U_n(0) = +0.8466 F_c delta_c.
-        s.sx = sq;
-        dis_c += -stored_energy<Rolling, Sliding, Twisting>(c, s) -
-                 0.5 * dt * (f.dot(vrel) + ti.dot(p.angvel[i]) + tj.dot(p.angvel[j]));
-      }
-      s.sx = sq;
-      s.f = f;
-      s.ti = ti;
-      s.tj = tj;
-      s.fvis = fvis;
-      o.f = f + fvis * n;
-      o.ti = ti;
-      o.tj = tj;
-  };
+  BatchIn in;
+  BatchOut bo;
   const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
   if (!batched) {
-    for (size_t k = k_begin; k < k_end; ++k) evaluate_pair(k);
+    for (size_t k = k_begin; k < k_end; ++k) evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch);
   } else {
-    for (size_t k0 = k_begin; k0 < k_end; k0 += adhesive::kBatch) {
-      const int lanes = int(std::min(k_end - k0, size_t(adhesive::kBatch)));
+    for (size_t k0 = k_begin; k0 < k_end; k0 += kBatch) {
+      const int lanes = int(std::min(k_end - k0, size_t(kBatch)));
       gather_batch<Viscous>(law, p, pairs, st, k0, lanes, in);
-      dis_v += adhesive::evaluate_batch<Rolling, Sliding, Twisting, Viscous>(bc, in, bo, lanes);
+      const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous>(bc, in, bo);
+      sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
+      sums.viscous += w.viscous;
       for (int l = 0; l < lanes; ++l) {
         if (bo.ok[l] == 0) {
-          evaluate_pair(k0 + size_t(l));
+          evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k0 + size_t(l), sums, scratch);
           continue;
         }
         store_lane<Rolling, Sliding, Twisting>(bo, l, st[k0 + size_t(l)], out[k0 + size_t(l)]);
       }
     }
   }
-  law.dis_[size_t(b)] = {dis_c, dis_r, dis_s, dis_t, dis_v};
+  law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
   }
 
   // Gather per particle, pairs in ascending order (what a serial loop over pairs would add).

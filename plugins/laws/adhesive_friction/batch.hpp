@@ -1,22 +1,20 @@
 #pragma once
 // The common case of a contact evaluation of law.adhesive_friction, vectorised over a batch of
-// contacts: a contact that was bonded and stays bonded, whose springs all stay within their
-// limits (no pointer correction, no twisting slip) and whose JKR solve converges within two
-// Newton steps from its warm start. That is nearly every contact in nearly every step, and it is
-// straight-line arithmetic, so it runs as one `omp simd` loop over structure-of-arrays lanes.
-// A lane that leaves the common case (not bonded, breaking, yielding, a slow or odd solve, a
-// NaN) is marked not `ok`; the caller evaluates that contact with the general scalar code,
-// from the untouched state. The arithmetic is the scalar code's, term for term, so the two
-// paths agree to round-off.
+// contacts: a contact that was bonded and stays bonded, whose JKR solve converges within four
+// Newton steps from its warm start, and whose springs are within their limits or come back
+// within them after one pass of pointer corrections (twisting slip included). That is nearly
+// every contact in nearly every step, and it is straight-line arithmetic (a yield is a blend,
+// not a branch), so it runs as one `omp simd` loop over structure-of-arrays lanes. A lane that
+// leaves it (not bonded, breaking, a slow or odd solve, corrections needing a second pass, a
+// NaN) is marked not `ok`; the caller evaluates that contact with the general scalar code
+// (scalar_pair.hpp) from the untouched state. The arithmetic is the scalar code's, term for
+// term, so the two paths agree to round-off.
 #include <cstdint>
 
 namespace agglo::adhesive {
 
-// Contacts per batch: 64 lanes of ~55 doubles stay in L1.
+// Contacts per batch: 64 lanes of ~70 doubles stay in L1.
 constexpr int kBatch = 64;
-// Newton steps tried in the batch (kNewton = 4): from the warm start two converge for a
-// resting contact; a contact hit at tens of m/s moves by a good part of delta0 in one step and
-// needs more.
 
 // Per-lane inputs, gathered from the particles and the contact state.
 struct BatchIn {
@@ -29,6 +27,8 @@ struct BatchIn {
   alignas(64) double nix[kBatch], niy[kBatch], niz[kBatch];  // body-frame pointers
   alignas(64) double njx[kBatch], njy[kBatch], njz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];  // warm start, twist, viscous force
+  alignas(64) double xpx[kBatch], xpy[kBatch], xpz[kBatch];   // rolling displacement, last step
+  alignas(64) double zpx[kBatch], zpy[kBatch], zpz[kBatch];   // sliding displacement, last step
   alignas(64) double bonded[kBatch];                          // 1: bonded before this evaluation
 };
 
@@ -40,7 +40,16 @@ struct BatchOut {
   alignas(64) double tix[kBatch], tiy[kBatch], tiz[kBatch], tjx[kBatch], tjy[kBatch], tjz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];
   alignas(64) double ftx[kBatch], fty[kBatch], ftz[kBatch];  // total force on i (with viscous)
+  alignas(64) double bix[kBatch], biy[kBatch], biz[kBatch];  // body-frame pointers (if moved)
+  alignas(64) double bjx[kBatch], bjy[kBatch], bjz[kBatch];
+  alignas(64) double moved[kBatch];  // 1: a spring yielded, the pointers moved
   alignas(64) double ok[kBatch];
+};
+
+// Slip and viscous work of a batch (J); connection is always 0 here (no contact forms or
+// breaks in the vector path).
+struct BatchSums {
+  double connection, rolling, sliding, twisting, viscous;
 };
 
 // Constants of the batch: one material, one radius (the vector path is for monodisperse
@@ -50,7 +59,8 @@ struct BatchConst {
   double delta0, delta_c, Fc, a0;        // JKR
   double s_min, rhs_min, tol;            // Newton: breaking point, tolerance
   double kr, ks, kt, cv;                 // springs, viscous coefficient
-  double xi_lim2, zeta_lim2, phi_crit;   // squared limits (with the 1e-12 margin), twist limit
+  double xi_crit, zeta_crit, phi_crit;   // critical displacements, twist limit
+  double xi_lim2, zeta_lim2;             // squared yield thresholds (with the 1e-12 margin)
   double tau, h;                         // elapsed time since the last evaluation, dt/2
 };
 
@@ -59,14 +69,56 @@ struct BatchConst {
 struct V3 {
   double x, y, z;
 };
+[[gnu::always_inline]] inline V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+[[gnu::always_inline]] inline V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+[[gnu::always_inline]] inline V3 operator*(double k, const V3& a) { return {k * a.x, k * a.y, k * a.z}; }
+[[gnu::always_inline]] inline V3 operator/(const V3& a, double k) { return {a.x / k, a.y / k, a.z / k}; }
+[[gnu::always_inline]] inline double dot(const V3& a, const V3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+// b ? x : y per component (a ?: on whole structs would be a branch, not a blend).
+[[gnu::always_inline]] inline V3 select(bool b, const V3& x, const V3& y) {
+  return {b ? x.x : y.x, b ? x.y : y.y, b ? x.z : y.z};
+}
+// v / |v| with one division (as the scalar code's unit()).
+[[gnu::always_inline]] inline V3 unit(const V3& v) { return (1 / __builtin_sqrt(dot(v, v))) * v; }
+
 // q v q^-1 for a unit quaternion (t = 2 q.vec x v, v' = v + w t + q.vec x t).
-[[gnu::always_inline]] inline V3 rotate(double qw, double qx, double qy, double qz, double vx,
-                                        double vy, double vz) {
-  const double tx = 2 * (qy * vz - qz * vy);
-  const double ty = 2 * (qz * vx - qx * vz);
-  const double tz = 2 * (qx * vy - qy * vx);
-  return {vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),
-          vz + qw * tz + (qx * ty - qy * tx)};
+[[gnu::always_inline]] inline V3 rotate(double qw, double qx, double qy, double qz, const V3& v) {
+  const double tx = 2 * (qy * v.z - qz * v.y);
+  const double ty = 2 * (qz * v.x - qx * v.z);
+  const double tz = 2 * (qx * v.y - qy * v.x);
+  return {v.x + qw * tx + (qy * tz - qz * ty), v.y + qw * ty + (qz * tx - qx * tz),
+          v.z + qw * tz + (qx * ty - qy * tx)};
+}
+
+// Sliding displacement of the pointers a, b before projection: r a - r b + 2r n; its part in
+// the tangent plane is the spring's zeta.
+[[gnu::always_inline]] inline V3 sliding0(const BatchConst& c, const V3& n, const V3& a, const V3& b) {
+  return c.r * a - c.r * b + c.sum_r * n;
+}
+[[gnu::always_inline]] inline V3 tangential(const V3& v, const V3& n) { return v - dot(v, n) * n; }
+
+// One pass of pointer corrections (the scalar code's loop body) on the lab-frame pointers
+// (ix, iy, iz), (jx, jy, jz), if `active` (the previous pass corrected something; it is set
+// to whether this one did): the sliding spring first (both pointers move oppositely, xi is
+// kept), then the rolling spring (both move by -e/r, zeta is kept), each only where it yields.
+// (Scalars by reference: structs assigned in an omp simd loop are not vectorised.)
+template <bool Rolling, bool Sliding>
+[[gnu::always_inline]] inline void correct(const BatchConst& c, const V3& n, double& ix, double& iy,
+                                           double& iz, double& jx, double& jy, double& jz,
+                                           bool& active) {
+  const V3 ni0{ix, iy, iz}, nj0{jx, jy, jz};
+  const V3 zeta = tangential(sliding0(c, n, ni0, nj0), n);
+  const double zn2 = dot(zeta, zeta);
+  const bool slide = Sliding & active & (zn2 > c.zeta_lim2);
+  const V3 es = ((1 - c.zeta_crit / __builtin_sqrt(zn2)) / c.sum_r) * zeta;
+  const V3 ni1 = select(slide, unit(ni0 - es), ni0), nj1 = select(slide, unit(nj0 + es), nj0);
+  const V3 xi = c.R * (ni1 + nj1);
+  const double xn2 = dot(xi, xi);
+  const bool roll = Rolling & active & (xn2 > c.xi_lim2);
+  const V3 er = (1 - c.xi_crit / __builtin_sqrt(xn2)) * xi;
+  const V3 ni = select(roll, unit(ni1 - er / c.r), ni1), nj = select(roll, unit(nj1 - er / c.r), nj1);
+  ix = ni.x, iy = ni.y, iz = ni.z, jx = nj.x, jy = nj.y, jz = nj.z;
+  active = slide | roll;
 }
 
 // One Newton step on f(s) = 3 s^4 - 2 s - rhs; fp: f'(s).
@@ -82,13 +134,17 @@ struct V3 {
   return bool((__builtin_fabs(ds) <= tol * sn) | (18 * s * s * ds * ds <= 1e-4 * tol * sn * fp));
 }
 
-// Evaluates lanes [0, n); returns the viscous work booked by the ok lanes.
+// Evaluates all kBatch lanes (the caller pads a short batch with lanes that are not bonded):
+// with a fixed count every lane runs the same vector code, so a contact's result does not
+// depend on its position in the pair list (an epilogue for a remainder would round
+// differently, and a restart, whose list differs, would not continue bit for bit). Returns
+// the slip and viscous work booked by the ok lanes.
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
-double evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out, int n) {
+BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out) {
   const BatchConst c = constants;  // a local copy: the stores to `out` cannot alias it
-  double dis_v = 0;
-#pragma omp simd reduction(+ : dis_v)
-  for (int l = 0; l < n; ++l) {
+  double dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
+#pragma omp simd reduction(+ : dis_r, dis_s, dis_t, dis_v)
+  for (int l = 0; l < kBatch; ++l) {
     const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
     const double dist = __builtin_sqrt(dx * dx + dy * dy + dz * dz);
     const double delta = c.sum_r - dist;
@@ -100,7 +156,9 @@ double evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& 
     // (jkr::Contact::solve_s_warm, without its rare branches).
     const double rhs = delta / c.delta0;
     ok = ok & (rhs > c.rhs_min);
-    // Four steps, all computed (lanes take the first that converged); conv: converged after
+    // Four steps, all computed (lanes take the first that converged): from the warm start two
+    // converge for a resting contact, one hit at tens of m/s moves by a good part of delta0 in
+    // a step and needs more. conv: converged after
     // the step (solve_s_warm's rule); good: the scalar solve would not clamp, nor restart from
     // a safe bound (left of the root with a small slope).
     const double s0 = in.sx[l];
@@ -126,44 +184,66 @@ double evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& 
     double fx = fjkr * nx, fy = fjkr * ny, fz = fjkr * nz;
     double tix = 0, tiy = 0, tiz = 0, tjx = 0, tjy = 0, tjz = 0;
 
+    double dis_r_l = 0, dis_s_l = 0, dis_t_l = 0;  // this lane's slip work
     if constexpr (Rolling || Sliding) {
+      // (Every V3 is const and set once: mutable structs in an omp simd loop become per-lane
+      // arrays and are not vectorised.)
+      const V3 n{nx, ny, nz};
       // Lab-frame pointers.
-      const V3 pi = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], in.nix[l], in.niy[l], in.niz[l]);
-      const V3 pj = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], in.njx[l], in.njy[l], in.njz[l]);
-      const double nix = pi.x, niy = pi.y, niz = pi.z, njx = pj.x, njy = pj.y, njz = pj.z;
-      double wix = 0, wiy = 0, wiz = 0, wjx = 0, wjy = 0, wjz = 0;
-      if constexpr (Rolling) {
-        const double xx = c.R * (nix + njx), xy = c.R * (niy + njy), xz = c.R * (niz + njz);
-        ok = ok & (xx * xx + xy * xy + xz * xz <= c.xi_lim2);
-        out.xix[l] = xx, out.xiy[l] = xy, out.xiz[l] = xz;
-        const double k = c.kr * c.R;
-        wix = k * xx, wiy = k * xy, wiz = k * xz;
-        wjx = wix, wjy = wiy, wjz = wiz;
-      }
+      const V3 ni0 = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], {in.nix[l], in.niy[l], in.niz[l]});
+      const V3 nj0 = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], {in.njx[l], in.njy[l], in.njz[l]});
+      // Raw displacements; zeta0: sliding displacement before projection onto the tangent plane.
+      const V3 z0_raw = Sliding ? sliding0(c, n, ni0, nj0) : V3{};
+      const V3 zeta_raw = Sliding ? tangential(z0_raw, n) : V3{};
+      const V3 xi_raw = Rolling ? c.R * (ni0 + nj0) : V3{};
+      // Pointer corrections, sliding then rolling, in up to four passes while a pass corrected
+      // something (the scalar code's loop, unrolled: a yield is a blend).
+      double ix = ni0.x, iy = ni0.y, iz = ni0.z, jx = nj0.x, jy = nj0.y, jz = nj0.z;
+      bool again = true;
+      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
+      const bool moved = again;
+      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
+      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
+      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
+      const V3 ni{ix, iy, iz}, nj{jx, jy, jz};
+      const V3 z0m = sliding0(c, n, ni, nj), zm = tangential(z0m, n), xm = c.R * (ni + nj);
+      const V3 z0 = select(moved, z0m, z0_raw), zeta = select(moved, zm, zeta_raw);
+      const V3 xi = select(moved, xm, xi_raw);
       if constexpr (Sliding) {
-        const double z0x = c.r * nix - c.r * njx + c.sum_r * nx;
-        const double z0y = c.r * niy - c.r * njy + c.sum_r * ny;
-        const double z0z = c.r * niz - c.r * njz + c.sum_r * nz;
-        const double z0n = z0x * nx + z0y * ny + z0z * nz;
-        const double zx = z0x - z0n * nx, zy = z0y - z0n * ny, zz = z0z - z0n * nz;
-        ok = ok & (zx * zx + zy * zy + zz * zz <= c.zeta_lim2);
-        out.zx[l] = zx, out.zy[l] = zy, out.zz[l] = zz;
-        // Exact gradient of U_s = k_s |zeta|^2 / 2.
-        const double g = c.ks * (c.sum_r - z0n) * inv_dist;
-        fx -= g * zx, fy -= g * zy, fz -= g * zz;
-        const double k = c.ks * c.r;
-        wix += k * zx, wiy += k * zy, wiz += k * zz;
-        wjx -= k * zx, wjy -= k * zy, wjz -= k * zz;
+        const V3 prev{in.zpx[l], in.zpy[l], in.zpz[l]};
+        dis_s_l = moved ? 0.5 * c.ks * dot(prev + zeta, zeta_raw - zeta) : 0.0;
+        out.zx[l] = zeta.x, out.zy[l] = zeta.y, out.zz[l] = zeta.z;
       }
-      // t_i = w_i x n_i, t_j = w_j x n_j.
-      tix = wiy * niz - wiz * niy, tiy = wiz * nix - wix * niz, tiz = wix * niy - wiy * nix;
-      tjx = wjy * njz - wjz * njy, tjy = wjz * njx - wjx * njz, tjz = wjx * njy - wjy * njx;
+      if constexpr (Rolling) {
+        const V3 prev{in.xpx[l], in.xpy[l], in.xpz[l]};
+        dis_r_l = moved ? 0.5 * c.kr * dot(prev + xi, xi_raw - xi) : 0.0;
+        out.xix[l] = xi.x, out.xiy[l] = xi.y, out.xiz[l] = xi.z;
+      }
+      // The moved pointers back into the body frames.
+      const V3 bi = rotate(in.qiw[l], -in.qix[l], -in.qiy[l], -in.qiz[l], ni);
+      const V3 bj = rotate(in.qjw[l], -in.qjx[l], -in.qjy[l], -in.qjz[l], nj);
+      out.bix[l] = bi.x, out.biy[l] = bi.y, out.biz[l] = bi.z;
+      out.bjx[l] = bj.x, out.bjy[l] = bj.y, out.bjz[l] = bj.z;
+      out.moved[l] = moved ? 1.0 : 0.0;
+      // Forces and torques: f -= exact gradient of U_s = k_s |zeta|^2 / 2;
+      // t_i = (k_r R xi + k_s r zeta) x n_i, t_j = (k_r R xi - k_s r zeta) x n_j.
+      const double g = Sliding ? c.ks * (c.sum_r - dot(z0, n)) * inv_dist : 0.0;
+      fx -= g * zeta.x, fy -= g * zeta.y, fz -= g * zeta.z;
+      const V3 wr = Rolling ? (c.kr * c.R) * xi : V3{};
+      const V3 ws = Sliding ? (c.ks * c.r) * zeta : V3{};
+      const V3 wi = wr + ws, wj = wr - ws;
+      tix = wi.y * ni.z - wi.z * ni.y, tiy = wi.z * ni.x - wi.x * ni.z, tiz = wi.x * ni.y - wi.y * ni.x;
+      tjx = wj.y * nj.z - wj.z * nj.y, tjy = wj.z * nj.x - wj.x * nj.z, tjz = wj.x * nj.y - wj.y * nj.x;
     }
     if constexpr (Twisting) {
       const double wn = (in.wix[l] - in.wjx[l]) * nx + (in.wiy[l] - in.wjy[l]) * ny +
                         (in.wiz[l] - in.wjz[l]) * nz;
-      const double phi = in.phi[l] + c.tau * wn;
-      ok = ok & (__builtin_fabs(phi) <= c.phi_crit);
+      const double phi_raw = in.phi[l] + c.tau * wn;
+      // Twisting slip: the angle is held at +-phi_crit.
+      const bool twist = __builtin_fabs(phi_raw) > c.phi_crit;
+      const double phic = __builtin_copysign(c.phi_crit, phi_raw);
+      dis_t_l = twist ? 0.5 * c.kt * (in.phi[l] + phic) * (phi_raw - phic) : 0.0;
+      const double phi = twist ? phic : phi_raw;
       const double k = c.kt * phi;
       tix -= k * nx, tiy -= k * ny, tiz -= k * nz;
       tjx += k * nx, tjy += k * ny, tjz += k * nz;
@@ -175,15 +255,17 @@ double evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& 
     out.sx[l] = s;
     out.fvis[l] = fvis;
     out.ftx[l] = fx + fvis * nx, out.fty[l] = fy + fvis * ny, out.ftz[l] = fz + fvis * nz;
+    // Booked only here, once ok is final: a lane that is not ok is booked by the scalar code.
     if constexpr (Viscous) {
-      // Booked only here, once ok is final: a lane that is not ok is booked by the scalar code.
       const double rate_half = -(nx * vx + ny * vy + nz * vz);
-      const double w = 0.5 * c.tau * (in.fvis[l] + fvis) * rate_half;
-      dis_v += ok ? w : 0.0;
+      dis_v += ok ? 0.5 * c.tau * (in.fvis[l] + fvis) * rate_half : 0.0;
     }
+    dis_r += ok ? dis_r_l : 0.0;
+    dis_s += ok ? dis_s_l : 0.0;
+    dis_t += ok ? dis_t_l : 0.0;
     out.ok[l] = ok ? 1.0 : 0.0;
   }
-  return dis_v;
+  return {0.0, dis_r, dis_s, dis_t, dis_v};
 }
 
 }  // namespace agglo::adhesive

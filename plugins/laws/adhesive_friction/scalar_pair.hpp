@@ -1,0 +1,209 @@
+#pragma once
+// law.adhesive_friction: the general evaluation of one contact, in every case: creation,
+// breaking, pointer corrections of yielding springs, twisting slip, polydisperse constants.
+// The vectorised path (batch.hpp) hands every contact it does not cover to this code.
+#include <cmath>
+#include <vector>
+
+#include "core/particles.hpp"
+#include "core/pairs.hpp"
+#include "plugins/laws/adhesive_friction/contact.hpp"
+
+namespace agglo::adhesive {
+
+// What one evaluation's pair loop shares.
+struct PairLoop {
+  Particles& p;
+  PairList& pairs;
+  std::vector<ContactState>& st;
+  PairOut* out;
+  const PairConst* mono;     // the constants of a monodisperse scene, else null
+  const Material* material;  // for a polydisperse pair's constants
+  const Vec3* acc;           // accelerations of the previous evaluation (viscous only)
+  double dt, h, tau, tol;    // step, half step, time since the last evaluation, JKR tolerance
+  bool first_eval;           // contacts found now are initial bonds (no connection energy)
+};
+
+// Energies booked by a block of pairs.
+struct BlockSums {
+  double connection = 0, rolling = 0, sliding = 0, twisting = 0, viscous = 0;
+};
+
+template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
+void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& scratch) {
+  Particles& p = ctx.p;
+  PairList& pairs = ctx.pairs;
+  std::vector<ContactState>& st = ctx.st;
+  PairOut* const out = ctx.out;
+  const double dt = ctx.dt, h = ctx.h, tau = ctx.tau, tol = ctx.tol;
+  const bool first_eval = ctx.first_eval;
+  double &dis_c = sums.connection, &dis_r = sums.rolling, &dis_s = sums.sliding,
+         &dis_t = sums.twisting, &dis_v = sums.viscous;
+  const uint32_t i = pairs.first[k], j = pairs.second[k];
+  const double ri = p.radius[i], rj = p.radius[j];
+  const Vec3 d = p.pos[i] - p.pos[j];
+  const double sum_r = ri + rj;
+  PairOut& o = out[k];
+  if (!pairs.bonded[k]) {
+    // Clearly apart (the exact test below decides near touching): nothing to do.
+    if (d.squaredNorm() > sum_r * sum_r * (1 + 1e-9)) {
+      o.clear();
+      return;
+    }
+  }
+  const double dist = d.norm(), delta = sum_r - dist;
+  ContactState& s = st[k];
+  if (!pairs.bonded[k]) {
+    if (delta < 0) {
+      o.clear();
+      return;
+    }
+  }
+  // Single material: a monodisperse scene uses the constants computed at setup.
+  const PairConst& c = ctx.mono ? *ctx.mono : (scratch = ctx.material->make(ri * rj / sum_r), scratch);
+  const double inv_dist = 1 / dist;  // one division, then products
+  const Vec3 n = d * inv_dist;
+  const Vec3 vrel = p.vel[i] - p.vel[j];
+  bool created = false;
+  if (!pairs.bonded[k]) {
+    // Contact creation: pointers at zero tangential displacement.
+    s = ContactState{};
+    s.ni = rotate(p.orient[i].conjugate(), Vec3(-n));
+    s.nj = rotate(p.orient[j].conjugate(), n);
+    s.sx = 1.0;
+    pairs.bonded[k] = 1;
+    created = true;
+  } else if (delta < -c.c.delta_c) {
+    // Breaking: the stored energy is lost, less the work the contact's last forces did in
+    // this step (velocity Verlet applied them for half the step); the viscous force likewise.
+    dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s) -
+             0.5 * tau * (s.f.dot(vrel) + s.ti.dot(p.angvel[i]) + s.tj.dot(p.angvel[j]));
+    if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
+    pairs.bonded[k] = 0;
+    s = ContactState{};
+    o.clear();
+    return;
+  }
+
+  // Normal: JKR + viscous.
+  const double sq = c.c.solve_s_warm(delta, s.sx, tol), x = sq * sq;
+  const double fjkr = c.c.force(x, sq);
+  double fvis = 0;
+  if constexpr (Viscous) {
+    // End-of-step estimate of the normal relative velocity (second order).
+    const Vec3 vend = vrel + h * (ctx.acc[i] - ctx.acc[j]);
+    fvis = c.cv * x * c.c.a0 * (-n.dot(vend));
+    const double rate_half = -n.dot(vrel);
+    dis_v += 0.5 * (created ? (first_eval ? 0.0 : dt) : tau) * ((created ? 0.0 : s.fvis) + fvis) * rate_half;
+  }
+  Vec3 f = fjkr * n, ti = Vec3::Zero(), tj = Vec3::Zero();
+
+  if constexpr (Rolling || Sliding) {
+    // The body-frame pointers are unit vectors and a unit quaternion keeps lengths (to
+    // round-off, which does not accumulate: they are rotated afresh from the body frame each
+    // evaluation and renormalised whenever a correction moves them).
+    Vec3 ni = rotate(p.orient[i], s.ni);
+    Vec3 nj = rotate(p.orient[j], s.nj);
+    auto sliding_disp = [&](const Vec3& a, const Vec3& b, Vec3* zeta0) {
+      const Vec3 z0 = ri * a - rj * b + sum_r * n;
+      if (zeta0) *zeta0 = z0;
+      return Vec3(z0 - z0.dot(n) * n);
+    };
+    const double R = c.c.R;
+    Vec3 zeta_raw = Vec3::Zero(), xi_raw = Vec3::Zero(), zeta0_raw = Vec3::Zero();
+    bool moved = false;
+    if constexpr (Sliding) zeta_raw = sliding_disp(ni, nj, &zeta0_raw);
+    if constexpr (Rolling) xi_raw = R * (ni + nj);
+    // Pointer corrections, sliding then rolling. Renormalising the pointers perturbs the
+    // displacements at second order, so repeat until both are within their limits (to 1e-12
+    // relative; usually one pass, at most a few): a repeated evaluation then changes nothing.
+    for (int pass = 0; pass < 4; ++pass) {
+      bool again = false;
+      if constexpr (Sliding) {
+        const Vec3 zeta = pass == 0 ? zeta_raw : sliding_disp(ni, nj, nullptr);
+        // Squared norms first: no square root unless the spring yields.
+        const double zlim = c.zeta_crit * (1 + 1e-12), zn2 = zeta.squaredNorm();
+        if (zn2 > zlim * zlim) [[unlikely]] {
+          const double zn = std::sqrt(zn2);
+          // Move both pointers oppositely (keeps xi) so that |zeta| = zeta_crit.
+          const Vec3 e = (1 - c.zeta_crit / zn) / sum_r * zeta;
+          ni = unit(ni - e);
+          nj = unit(nj + e);
+          moved = again = true;
+        }
+      }
+      if constexpr (Rolling) {
+        const Vec3 xi = R * (ni + nj);
+        const double xlim = c.xi_crit * (1 + 1e-12), xn2 = xi.squaredNorm();
+        if (xn2 > xlim * xlim) [[unlikely]] {
+          const double xn = std::sqrt(xn2);
+          // Move the pointers by -e/r_i, -e/r_j (keeps zeta) so that |xi| = xi_crit.
+          const Vec3 e = (1 - c.xi_crit / xn) * xi;
+          ni = unit(ni - e / ri);
+          nj = unit(nj - e / rj);
+          moved = again = true;
+        }
+      }
+      if (!again) break;
+    }
+    if (moved) {
+      s.ni = rotate(p.orient[i].conjugate(), ni);
+      s.nj = rotate(p.orient[j].conjugate(), nj);
+    }
+    // Torques: t_i = -n_i x (k_r R xi + k_s r_i zeta), t_j = -n_j x (k_r R xi - k_s r_j zeta),
+    // one cross product per side.
+    Vec3 wi = Vec3::Zero(), wj = Vec3::Zero();
+    if constexpr (Rolling) {
+      const Vec3 xi = moved ? Vec3(R * (ni + nj)) : xi_raw;
+      // Slip work: mean spring force over the step times the slip (second order).
+      if (moved) dis_r += 0.5 * c.kr * (s.xi + xi).dot(xi_raw - xi);
+      wi = (c.kr * R) * xi;
+      wj = wi;
+      s.xi = xi;
+    }
+    if constexpr (Sliding) {
+      // Unless a correction moved the pointers, the raw displacement is the final one.
+      Vec3 zeta0 = zeta0_raw;
+      const Vec3 zeta = moved ? sliding_disp(ni, nj, &zeta0) : zeta_raw;
+      if (moved) dis_s += 0.5 * c.ks * (s.zeta + zeta).dot(zeta_raw - zeta);
+      // Exact gradient of U_s = k_s |zeta|^2 / 2: conserves angular momentum.
+      f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * zeta;
+      wi += (c.ks * ri) * zeta;
+      wj -= (c.ks * rj) * zeta;
+      s.zeta = zeta;
+    }
+    ti = wi.cross(ni);
+    tj = wj.cross(nj);
+  }
+  if constexpr (Twisting) {
+    // Midpoint rule with the half-step spins: the rotation velocity Verlet actually applied.
+    double phi = s.phi + (created ? 0.0 : tau) * (p.angvel[i] - p.angvel[j]).dot(n);
+    if (std::abs(phi) > c.phi_crit) {
+      const double phic = std::copysign(c.phi_crit, phi);
+      dis_t += 0.5 * c.kt * (s.phi + phic) * (phi - phic);
+      phi = phic;
+    }
+    const Vec3 tt = (c.kt * phi) * n;
+    ti -= tt;
+    tj += tt;
+    s.phi = phi;
+  }
+
+  if (created && !first_eval) {
+    // Connection: -U of the new contact, less the work its forces did in this step (half a
+    // step at the end-of-step force). Nominal mean: -U_n(0) = +0.8466 F_c delta_c.
+    s.sx = sq;
+    dis_c += -stored_energy<Rolling, Sliding, Twisting>(c, s) -
+             0.5 * dt * (f.dot(vrel) + ti.dot(p.angvel[i]) + tj.dot(p.angvel[j]));
+  }
+  s.sx = sq;
+  s.f = f;
+  s.ti = ti;
+  s.tj = tj;
+  s.fvis = fvis;
+  o.f = f + fvis * n;
+  o.ti = ti;
+  o.tj = tj;
+}
+
+}  // namespace agglo::adhesive
