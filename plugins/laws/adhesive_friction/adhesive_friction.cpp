@@ -272,30 +272,22 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     in.nix[l] = s.ni.x(), in.niy[l] = s.ni.y(), in.niz[l] = s.ni.z();
     in.njx[l] = s.nj.x(), in.njy[l] = s.nj.y(), in.njz[l] = s.nj.z();
     in.sx[l] = s.sx, in.phi[l] = s.phi, in.fvis[l] = s.fvis;
-    in.xpx[l] = s.xi.x(), in.xpy[l] = s.xi.y(), in.xpz[l] = s.xi.z();
-    in.zpx[l] = s.zeta.x(), in.zpy[l] = s.zeta.y(), in.zpz[l] = s.zeta.z();
   }
   // Padding: lanes that are not bonded (never ok), with harmless finite values.
   for (int l = lanes; l < kBatch; ++l) {
     double* const fields[] = {in.dx, in.dy, in.dz, in.vx, in.vy, in.vz, in.ax, in.ay, in.az,
                               in.wix, in.wiy, in.wiz, in.wjx, in.wjy, in.wjz, in.qix, in.qiy,
                               in.qiz, in.qjx, in.qjy, in.qjz, in.nix, in.niy, in.niz, in.njx,
-                              in.njy, in.njz, in.phi, in.fvis, in.xpx, in.xpy, in.xpz, in.zpx,
-                              in.zpy, in.zpz, in.bonded};
+                              in.njy, in.njz, in.phi, in.fvis, in.bonded};
     for (double* f : fields) f[l] = 0;
     in.dx[l] = 1, in.qiw[l] = 1, in.qjw[l] = 1, in.sx[l] = 1;
   }
 }
 
-// An ok lane's results into the contact's state and the pair's output.
+// An ok lane's results into the contact's state and the pair's output (the pointers did not
+// move).
 template <bool Rolling, bool Sliding, bool Twisting>
 void store_lane(const BatchOut& b, int l, ContactState& s, PairOut& o) {
-  if constexpr (Rolling || Sliding) {
-    if (b.moved[l] != 0) {
-      s.ni = Vec3(b.bix[l], b.biy[l], b.biz[l]);
-      s.nj = Vec3(b.bjx[l], b.bjy[l], b.bjz[l]);
-    }
-  }
   if constexpr (Rolling) s.xi = Vec3(b.xix[l], b.xiy[l], b.xiz[l]);
   if constexpr (Sliding) s.zeta = Vec3(b.zx[l], b.zy[l], b.zz[l]);
   if constexpr (Twisting) s.phi = b.phi[l];

@@ -1,12 +1,11 @@
 #pragma once
 // The common case of a contact evaluation of law.adhesive_friction, vectorised over a batch of
 // contacts: a contact that was bonded and stays bonded, whose JKR solve converges within four
-// Newton steps from its warm start, and whose springs are within their limits or come back
-// within them after one pass of pointer corrections (twisting slip included). That is nearly
-// every contact in nearly every step, and it is straight-line arithmetic (a yield is a blend,
-// not a branch), so it runs as one `omp simd` loop over structure-of-arrays lanes. A lane that
-// leaves it (not bonded, breaking, a slow or odd solve, corrections needing a second pass, a
-// NaN) is marked not `ok`; the caller evaluates that contact with the general scalar code
+// Newton steps from its warm start, and whose rolling and sliding springs stay within their
+// limits (a twisting slip is a blend). That is nearly every contact in nearly every step, and
+// it is straight-line arithmetic, so it runs as one `omp simd` loop over structure-of-arrays
+// lanes. A lane that leaves it (not bonded, breaking, a slow or odd solve, a yielding rolling
+// or sliding spring, a NaN) is marked not `ok`; the caller evaluates that contact with the general scalar code
 // (scalar_pair.hpp) from the untouched state. The arithmetic is the scalar code's, term for
 // term, so the two paths agree to round-off.
 #include <cstdint>
@@ -27,8 +26,6 @@ struct BatchIn {
   alignas(64) double nix[kBatch], niy[kBatch], niz[kBatch];  // body-frame pointers
   alignas(64) double njx[kBatch], njy[kBatch], njz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];  // warm start, twist, viscous force
-  alignas(64) double xpx[kBatch], xpy[kBatch], xpz[kBatch];   // rolling displacement, last step
-  alignas(64) double zpx[kBatch], zpy[kBatch], zpz[kBatch];   // sliding displacement, last step
   alignas(64) double bonded[kBatch];                          // 1: bonded before this evaluation
 };
 
@@ -40,14 +37,11 @@ struct BatchOut {
   alignas(64) double tix[kBatch], tiy[kBatch], tiz[kBatch], tjx[kBatch], tjy[kBatch], tjz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];
   alignas(64) double ftx[kBatch], fty[kBatch], ftz[kBatch];  // total force on i (with viscous)
-  alignas(64) double bix[kBatch], biy[kBatch], biz[kBatch];  // body-frame pointers (if moved)
-  alignas(64) double bjx[kBatch], bjy[kBatch], bjz[kBatch];
-  alignas(64) double moved[kBatch];  // 1: a spring yielded, the pointers moved
   alignas(64) double ok[kBatch];
 };
 
-// Slip and viscous work of a batch (J); connection is always 0 here (no contact forms or
-// breaks in the vector path).
+// Slip and viscous work of a batch (J); only twisting slips and viscous work occur in the
+// vector path.
 struct BatchSums {
   double connection, rolling, sliding, twisting, viscous;
 };
@@ -97,30 +91,6 @@ struct V3 {
 }
 [[gnu::always_inline]] inline V3 tangential(const V3& v, const V3& n) { return v - dot(v, n) * n; }
 
-// One pass of pointer corrections (the scalar code's loop body) on the lab-frame pointers
-// (ix, iy, iz), (jx, jy, jz), if `active` (the previous pass corrected something; it is set
-// to whether this one did): the sliding spring first (both pointers move oppositely, xi is
-// kept), then the rolling spring (both move by -e/r, zeta is kept), each only where it yields.
-// (Scalars by reference: structs assigned in an omp simd loop are not vectorised.)
-template <bool Rolling, bool Sliding>
-[[gnu::always_inline]] inline void correct(const BatchConst& c, const V3& n, double& ix, double& iy,
-                                           double& iz, double& jx, double& jy, double& jz,
-                                           bool& active) {
-  const V3 ni0{ix, iy, iz}, nj0{jx, jy, jz};
-  const V3 zeta = tangential(sliding0(c, n, ni0, nj0), n);
-  const double zn2 = dot(zeta, zeta);
-  const bool slide = Sliding & active & (zn2 > c.zeta_lim2);
-  const V3 es = ((1 - c.zeta_crit / __builtin_sqrt(zn2)) / c.sum_r) * zeta;
-  const V3 ni1 = select(slide, unit(ni0 - es), ni0), nj1 = select(slide, unit(nj0 + es), nj0);
-  const V3 xi = c.R * (ni1 + nj1);
-  const double xn2 = dot(xi, xi);
-  const bool roll = Rolling & active & (xn2 > c.xi_lim2);
-  const V3 er = (1 - c.xi_crit / __builtin_sqrt(xn2)) * xi;
-  const V3 ni = select(roll, unit(ni1 - er / c.r), ni1), nj = select(roll, unit(nj1 - er / c.r), nj1);
-  ix = ni.x, iy = ni.y, iz = ni.z, jx = nj.x, jy = nj.y, jz = nj.z;
-  active = slide | roll;
-}
-
 // One Newton step on f(s) = 3 s^4 - 2 s - rhs; fp: f'(s).
 [[gnu::always_inline]] inline double newton_step(double s, double rhs, double& fp) {
   const double f = 3 * s * s * s * s - 2 * s - rhs;
@@ -142,8 +112,8 @@ template <bool Rolling, bool Sliding>
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
 BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out) {
   const BatchConst c = constants;  // a local copy: the stores to `out` cannot alias it
-  double dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
-#pragma omp simd reduction(+ : dis_r, dis_s, dis_t, dis_v)
+  double dis_t = 0, dis_v = 0;
+#pragma omp simd reduction(+ : dis_t, dis_v)
   for (int l = 0; l < kBatch; ++l) {
     const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
     const double dist = __builtin_sqrt(dx * dx + dy * dy + dz * dz);
@@ -184,47 +154,22 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
     double fx = fjkr * nx, fy = fjkr * ny, fz = fjkr * nz;
     double tix = 0, tiy = 0, tiz = 0, tjx = 0, tjy = 0, tjz = 0;
 
-    double dis_r_l = 0, dis_s_l = 0, dis_t_l = 0;  // this lane's slip work
+    double dis_t_l = 0;  // this lane's twisting slip work
     if constexpr (Rolling || Sliding) {
       // (Every V3 is const and set once: mutable structs in an omp simd loop become per-lane
       // arrays and are not vectorised.)
       const V3 n{nx, ny, nz};
       // Lab-frame pointers.
-      const V3 ni0 = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], {in.nix[l], in.niy[l], in.niz[l]});
-      const V3 nj0 = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], {in.njx[l], in.njy[l], in.njz[l]});
-      // Raw displacements; zeta0: sliding displacement before projection onto the tangent plane.
-      const V3 z0_raw = Sliding ? sliding0(c, n, ni0, nj0) : V3{};
-      const V3 zeta_raw = Sliding ? tangential(z0_raw, n) : V3{};
-      const V3 xi_raw = Rolling ? c.R * (ni0 + nj0) : V3{};
-      // Pointer corrections, sliding then rolling, in up to four passes while a pass corrected
-      // something (the scalar code's loop, unrolled: a yield is a blend).
-      double ix = ni0.x, iy = ni0.y, iz = ni0.z, jx = nj0.x, jy = nj0.y, jz = nj0.z;
-      bool again = true;
-      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
-      const bool moved = again;
-      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
-      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
-      correct<Rolling, Sliding>(c, n, ix, iy, iz, jx, jy, jz, again);
-      const V3 ni{ix, iy, iz}, nj{jx, jy, jz};
-      const V3 z0m = sliding0(c, n, ni, nj), zm = tangential(z0m, n), xm = c.R * (ni + nj);
-      const V3 z0 = select(moved, z0m, z0_raw), zeta = select(moved, zm, zeta_raw);
-      const V3 xi = select(moved, xm, xi_raw);
-      if constexpr (Sliding) {
-        const V3 prev{in.zpx[l], in.zpy[l], in.zpz[l]};
-        dis_s_l = moved ? 0.5 * c.ks * dot(prev + zeta, zeta_raw - zeta) : 0.0;
-        out.zx[l] = zeta.x, out.zy[l] = zeta.y, out.zz[l] = zeta.z;
-      }
-      if constexpr (Rolling) {
-        const V3 prev{in.xpx[l], in.xpy[l], in.xpz[l]};
-        dis_r_l = moved ? 0.5 * c.kr * dot(prev + xi, xi_raw - xi) : 0.0;
-        out.xix[l] = xi.x, out.xiy[l] = xi.y, out.xiz[l] = xi.z;
-      }
-      // The moved pointers back into the body frames.
-      const V3 bi = rotate(in.qiw[l], -in.qix[l], -in.qiy[l], -in.qiz[l], ni);
-      const V3 bj = rotate(in.qjw[l], -in.qjx[l], -in.qjy[l], -in.qjz[l], nj);
-      out.bix[l] = bi.x, out.biy[l] = bi.y, out.biz[l] = bi.z;
-      out.bjx[l] = bj.x, out.bjy[l] = bj.y, out.bjz[l] = bj.z;
-      out.moved[l] = moved ? 1.0 : 0.0;
+      const V3 ni = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], {in.nix[l], in.niy[l], in.niz[l]});
+      const V3 nj = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], {in.njx[l], in.njy[l], in.njz[l]});
+      // Displacements; z0: sliding displacement before projection onto the tangent plane.
+      const V3 z0 = sliding0(c, n, ni, nj), zeta = tangential(z0, n), xi = c.R * (ni + nj);
+      // A yielding spring (its pointer corrections) is left to the scalar code: doing them here
+      // cost every lane four correction passes (1.7x slower in all, 2 x 1000 grains).
+      if constexpr (Sliding) ok = ok & (dot(zeta, zeta) <= c.zeta_lim2);
+      if constexpr (Rolling) ok = ok & (dot(xi, xi) <= c.xi_lim2);
+      if constexpr (Sliding) out.zx[l] = zeta.x, out.zy[l] = zeta.y, out.zz[l] = zeta.z;
+      if constexpr (Rolling) out.xix[l] = xi.x, out.xiy[l] = xi.y, out.xiz[l] = xi.z;
       // Forces and torques: f -= exact gradient of U_s = k_s |zeta|^2 / 2;
       // t_i = (k_r R xi + k_s r zeta) x n_i, t_j = (k_r R xi - k_s r zeta) x n_j.
       const double g = Sliding ? c.ks * (c.sum_r - dot(z0, n)) * inv_dist : 0.0;
@@ -260,12 +205,10 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
       const double rate_half = -(nx * vx + ny * vy + nz * vz);
       dis_v += ok ? 0.5 * c.tau * (in.fvis[l] + fvis) * rate_half : 0.0;
     }
-    dis_r += ok ? dis_r_l : 0.0;
-    dis_s += ok ? dis_s_l : 0.0;
     dis_t += ok ? dis_t_l : 0.0;
     out.ok[l] = ok ? 1.0 : 0.0;
   }
-  return {0.0, dis_r, dis_s, dis_t, dis_v};
+  return {0.0, 0.0, 0.0, dis_t, dis_v};
 }
 
 }  // namespace agglo::adhesive
