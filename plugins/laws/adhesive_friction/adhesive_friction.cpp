@@ -225,7 +225,6 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
   b.rhs_min = jkr::kRhsBreak;
   b.tol = law.m_.tol;
   b.kr = c.kr, b.ks = c.ks, b.kt = c.kt, b.cv = c.cv;
-  b.xi_crit = c.xi_crit, b.zeta_crit = c.zeta_crit;
   const double xlim = c.xi_crit * (1 + 1e-12), zlim = c.zeta_crit * (1 + 1e-12);
   b.xi_lim2 = xlim * xlim;
   b.zeta_lim2 = zlim * zlim;

@@ -53,27 +53,19 @@ struct BatchConst {
   double delta0, delta_c, Fc, a0;        // JKR
   double s_min, rhs_min, tol;            // Newton: breaking point, tolerance
   double kr, ks, kt, cv;                 // springs, viscous coefficient
-  double xi_crit, zeta_crit, phi_crit;   // critical displacements, twist limit
-  double xi_lim2, zeta_lim2;             // squared yield thresholds (with the 1e-12 margin)
+  double xi_lim2, zeta_lim2, phi_crit;   // squared yield thresholds (1e-12 margin), twist limit
   double tau, h;                         // elapsed time since the last evaluation, dt/2
 };
 
-// Plain values (no lambdas capturing by reference, no Eigen, no structs of bools): what
-// `omp simd` vectorises.
+// Plain values (no lambdas capturing by reference, no Eigen, no structs of bools, no struct
+// assigned twice): what `omp simd` vectorises.
 struct V3 {
   double x, y, z;
 };
 [[gnu::always_inline]] inline V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
 [[gnu::always_inline]] inline V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
 [[gnu::always_inline]] inline V3 operator*(double k, const V3& a) { return {k * a.x, k * a.y, k * a.z}; }
-[[gnu::always_inline]] inline V3 operator/(const V3& a, double k) { return {a.x / k, a.y / k, a.z / k}; }
 [[gnu::always_inline]] inline double dot(const V3& a, const V3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-// b ? x : y per component (a ?: on whole structs would be a branch, not a blend).
-[[gnu::always_inline]] inline V3 select(bool b, const V3& x, const V3& y) {
-  return {b ? x.x : y.x, b ? x.y : y.y, b ? x.z : y.z};
-}
-// v / |v| with one division (as the scalar code's unit()).
-[[gnu::always_inline]] inline V3 unit(const V3& v) { return (1 / __builtin_sqrt(dot(v, v))) * v; }
 
 // q v q^-1 for a unit quaternion (t = 2 q.vec x v, v' = v + w t + q.vec x t).
 [[gnu::always_inline]] inline V3 rotate(double qw, double qx, double qy, double qz, const V3& v) {
