@@ -526,6 +526,7 @@ int sim_index(lua_State* L) {
   if (key == "step") return lua_pushinteger(L, lua_Integer(sim.scene.step)), 1;
   if (key == "dt") return lua_pushnumber(L, sim.scene.dt), 1;
   if (key == "n") return lua_pushinteger(L, lua_Integer(sim.scene.particles.size())), 1;
+  if (key == "pairs") return lua_pushinteger(L, lua_Integer(sim.scene.pairs.size())), 1;
   lua_getmetatable(L, 1);
   lua_getfield(L, -1, key.c_str());
   if (lua_isnil(L, -1)) throw Error("simulation has no field or method '" + key + "'");

@@ -175,7 +175,7 @@ class AdhesiveFriction final : public Engine {
   double mono_r_ = 0;
   PairConst mono_c_;
   std::vector<Vec3> acc_;
-  std::vector<PairOut> out_;                 // per pair, this evaluation
+  std::vector<PairOut> out_;                 // per pair, this evaluation (parallel loops only)
   std::vector<std::array<double, 5>> dis_;   // per block: connection, rolling, sliding, twisting, viscous
   // Elapsed time since the last evaluation is dt if begin_step() ran in between (a regular
   // step), 0 otherwise (the evaluation of the initial forces in Simulation::setup, a repeated
@@ -234,26 +234,32 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
   return b;
 }
 
-// Lanes [0, lanes) of a batch from pairs k0, k0 + 1, ...
-constexpr size_t kPrefetch = 16;
+// Lanes [0, lanes) of a batch from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
+constexpr int kPrefetch = 16;
 template <bool Viscous>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
-                  const std::vector<ContactState>& st, size_t k0, int lanes, BatchIn& in) {
-  const size_t m = pairs.size();
+                  const std::vector<ContactState>& st, const uint32_t* idx, int q0, int nq,
+                  int lanes, BatchIn& in) {
   for (int l = 0; l < lanes; ++l) {
-    const size_t k = k0 + size_t(l);
+    const int q = q0 + l;
+    const size_t k = idx[q];
     const uint32_t i = pairs.first[k], j = pairs.second[k];
     // The second particles of a pair are scattered (the first ones come in order, which the
     // hardware prefetcher follows): fetch those a few pairs ahead.
-    if (k + kPrefetch < m) {
-      const uint32_t jn = pairs.second[k + kPrefetch];
+    if (q + kPrefetch < nq) {
+      const size_t kn = idx[q + kPrefetch];
+      const uint32_t jn = pairs.second[kn];
       __builtin_prefetch(&p.pos[jn]);
       __builtin_prefetch(&p.vel[jn]);
       __builtin_prefetch(&p.angvel[jn]);
       __builtin_prefetch(&p.orient[jn]);
       if constexpr (Viscous) __builtin_prefetch(&law.acc_[jn]);
+      // The contact states come in order, but at 192 B each they outrun the hardware prefetcher.
+      const char* sn = reinterpret_cast<const char*>(&st[kn]);
+      __builtin_prefetch(sn), __builtin_prefetch(sn + 64), __builtin_prefetch(sn + 128);
+      __builtin_prefetch(sn + sizeof(ContactState) - 1);
     }
-    in.bonded[l] = pairs.bonded[k];
+    in.bonded[l] = 1;
     const Vec3 d = p.pos[i] - p.pos[j], v = p.vel[i] - p.vel[j];
     in.dx[l] = d.x(), in.dy[l] = d.y(), in.dz[l] = d.z();
     in.vx[l] = v.x(), in.vy[l] = v.y(), in.vz[l] = v.z();
@@ -313,68 +319,96 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const double tol = law.m_.tol;
   constexpr bool kRot = Rolling || Sliding || Twisting;
   const size_t m = pairs.size();
-  law.out_.resize(m);
   const size_t nb = (m + kBlock - 1) / kBlock;
   law.dis_.assign(nb, {0.0, 0.0, 0.0, 0.0, 0.0});
-  PairOut* const out = law.out_.data();
   const long lnb = long(nb);
   // Monodisperse scenes take the vectorised common path (batch.hpp) first.
   const bool batched = law.mono_ && law.vector_path_;
   const BatchConst bc = batch_constants(law, tau, h);
-  const PairLoop ctx{p, pairs, st, out, law.mono_ ? &law.mono_c_ : nullptr, &law.m_,
+  const PairLoop ctx{p, pairs, st, law.mono_ ? &law.mono_c_ : nullptr, &law.m_,
                      Viscous ? law.acc_.data() : nullptr, dt, h, tau, tol, first_eval};
 
-#pragma omp parallel for schedule(dynamic, 1) if (m > kParallelPairs)
+  // A serial loop adds each pair's force to its particles as it goes (in ascending pair
+  // order, block by block); a parallel one writes every pair's output, and the particles
+  // gather theirs afterwards in the same ascending order: the sums are the same either way.
+  const bool parallel = m > kParallelPairs && omp_get_max_threads() > 1;
+  if (parallel) law.out_.resize(m);
+  const uint8_t* const bonded = pairs.bonded.data();
+  const uint32_t* const first = pairs.first.data();
+  const uint32_t* const second = pairs.second.data();
+
+#pragma omp parallel for schedule(dynamic, 1) if (parallel)
   for (long b = 0; b < lnb; ++b) {
-  BlockSums sums;
-  PairConst scratch;  // polydisperse scenes: this pair's constants
-  BatchIn in;
-  BatchOut bo;
-  const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
-  if (!batched) {
-    for (size_t k = k_begin; k < k_end; ++k) evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch);
-  } else {
-    for (size_t k0 = k_begin; k0 < k_end; k0 += kBatch) {
-      const int lanes = int(std::min(k_end - k0, size_t(kBatch)));
-      gather_batch<Viscous>(law, p, pairs, st, k0, lanes, in);
-      const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous>(bc, in, bo);
-      sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
-      sums.viscous += w.viscous;
-      for (int l = 0; l < lanes; ++l) {
-        if (bo.ok[l] == 0) {
-          evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k0 + size_t(l), sums, scratch);
-          continue;
+    BlockSums sums;
+    PairConst scratch;  // polydisperse scenes: this pair's constants
+    BatchIn in;
+    BatchOut bo;
+    std::array<PairOut, kBlock> local;
+    const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
+    // This block's outputs: o[k - k_begin] for pair k.
+    PairOut* const o = parallel ? law.out_.data() + k_begin : local.data();
+    if (!batched) {
+      for (size_t k = k_begin; k < k_end; ++k)
+        evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+    } else {
+      // Pairs not in contact: a distance test, and the scalar code for the few that touch.
+      // The bonded ones are listed for the vector path, so that its lanes are all contacts.
+      std::array<uint32_t, kBlock> idx;
+      int nq = 0;
+      for (size_t k = k_begin; k < k_end; ++k) {
+        if (bonded[k]) idx[size_t(nq++)] = uint32_t(k);
+        else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+      }
+      for (int q0 = 0; q0 < nq; q0 += kBatch) {
+        const int lanes = std::min(nq - q0, kBatch);
+        gather_batch<Viscous>(law, p, pairs, st, idx.data(), q0, nq, lanes, in);
+        const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous>(bc, in, bo);
+        sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
+        sums.viscous += w.viscous;
+        for (int l = 0; l < lanes; ++l) {
+          const size_t k = idx[size_t(q0 + l)];
+          if (bo.ok[l] == 0) evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+          else store_lane<Rolling, Sliding, Twisting>(bo, l, st[k], o[k - k_begin]);
         }
-        store_lane<Rolling, Sliding, Twisting>(bo, l, st[k0 + size_t(l)], out[k0 + size_t(l)]);
       }
     }
-  }
-  law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
+    if (!parallel) {
+      // Pairs not in contact contribute nothing (and are skipped by the gather, too).
+      for (size_t k = k_begin; k < k_end; ++k) {
+        if (!bonded[k]) continue;
+        const uint32_t i = first[k], j = second[k];
+        const PairOut& ok = o[k - k_begin];
+        p.force[i] += ok.f;
+        p.force[j] -= ok.f;
+        if constexpr (kRot) p.torque[i] += ok.ti, p.torque[j] += ok.tj;
+      }
+    }
+    law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
   }
 
-  // Gather per particle, pairs in ascending order (what a serial loop over pairs would add).
-  {
+  if (parallel) {
+    // Gather per particle, pairs in ascending order (what the serial loop adds).
     const auto& off = pairs.offsets();
     const auto& inc = pairs.incident();
-    const uint32_t* first = pairs.first.data();
     const long n = long(p.size());
-    if (m > 0 && off.size() != size_t(n) + 1)
+    if (off.size() != size_t(n) + 1)
       throw Error("pair index out of date (no collider before the law?)", AdhesiveFriction::kKey);
 #pragma omp parallel for schedule(static) if (n > kParallelMin)
-    for (long i = 0; i < (m > 0 ? n : 0); ++i) {
+    for (long i = 0; i < n; ++i) {
       const uint32_t q0 = off[size_t(i)], q1 = off[size_t(i) + 1];
       if (q0 == q1) continue;
       Vec3 f = p.force[i];
       Vec3 t = p.torque[i];
       for (uint32_t q = q0; q < q1; ++q) {
         const uint32_t k = inc[q];
-        const PairOut& o = out[k];
+        if (!bonded[k]) continue;
+        const PairOut& ok = law.out_[k];
         if (first[k] == uint32_t(i)) {
-          f += o.f;
-          if constexpr (kRot) t += o.ti;
+          f += ok.f;
+          if constexpr (kRot) t += ok.ti;
         } else {
-          f -= o.f;
-          if constexpr (kRot) t += o.tj;
+          f -= ok.f;
+          if constexpr (kRot) t += ok.tj;
         }
       }
       p.force[i] = f;

@@ -16,7 +16,6 @@ struct PairLoop {
   Particles& p;
   PairList& pairs;
   std::vector<ContactState>& st;
-  PairOut* out;
   const PairConst* mono;     // the constants of a monodisperse scene, else null
   const Material* material;  // for a polydisperse pair's constants
   const Vec3* acc;           // accelerations of the previous evaluation (viscous only)
@@ -29,12 +28,12 @@ struct BlockSums {
   double connection = 0, rolling = 0, sliding = 0, twisting = 0, viscous = 0;
 };
 
+// Evaluates pair k into o (left zero for a pair that is not in contact after the evaluation).
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
-void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& scratch) {
+void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& scratch, PairOut& o) {
   Particles& p = ctx.p;
   PairList& pairs = ctx.pairs;
   std::vector<ContactState>& st = ctx.st;
-  PairOut* const out = ctx.out;
   const double dt = ctx.dt, h = ctx.h, tau = ctx.tau, tol = ctx.tol;
   const bool first_eval = ctx.first_eval;
   double &dis_c = sums.connection, &dis_r = sums.rolling, &dis_s = sums.sliding,
@@ -43,7 +42,6 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
   const double ri = p.radius[i], rj = p.radius[j];
   const Vec3 d = p.pos[i] - p.pos[j];
   const double sum_r = ri + rj;
-  PairOut& o = out[k];
   if (!pairs.bonded[k]) {
     // Clearly apart (the exact test below decides near touching): nothing to do.
     if (d.squaredNorm() > sum_r * sum_r * (1 + 1e-9)) {
