@@ -4,11 +4,12 @@
 --
 --   agglo run bench/run_agglo.lua file=two.txt steps=2000 [dt=1.368e-11] [warmup=50]
 --                                 [repeat=1] [out=timing.json] [skin=0.1] [sort_every=0]
---                                 [segments=1] [fragments=false]
+--                                 [segments=1] [fragments=false] [timing=false]
 -- `repeat` runs the same steps that many times from the same start (fresh simulation each
 -- time) and reports the minimum wall time (the machine is shared: noise only adds time).
 -- `fragments=true` also reports the fragments and growth efficiency at the end (a whole
--- collision run this way is the paper-size timing run of docs/performance.md).
+-- collision run this way is the paper-size timing run of docs/performance.md). `timing=true`
+-- also prints the wall time of each engine (last repeat).
 local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/../scenes/lib/?.lua;" .. package.path
 local ice = require("ice")
@@ -25,7 +26,7 @@ local grains = agglo.io.read_particles{ file = file, density = ice.density }
 
 local best, times, info, info_fragments = math.huge, {}, nil, nil
 for rep = 1, reps do
-  local sim = agglo.simulation{ dt = dt }
+  local sim = agglo.simulation{ dt = dt, timing = arg.timing or false }
   sim:add_particles(grains)
   sim:add(agglo.collider.linked_cells{ skin = arg.skin or 0.1, sort_every = arg.sort_every or 0 })
   sim:add(agglo.law.adhesive_friction{ material = ice, xi_crit = arg.xi_crit or 0.8e-9 })
@@ -57,6 +58,12 @@ for rep = 1, reps do
   times[#times + 1] = wall
   if wall < best then best = wall end
   local e = sim:energy()
+  if arg.timing and rep == reps then
+    for _, t in ipairs(sim:timings()) do
+      print(string.format("  %-28s %8.3f s  %7.4f us per particle-step", t.name, t.seconds,
+                          1e6 * t.seconds / (grains.n * (steps + warmup))))
+    end
+  end
   if arg.fragments then
     local f = agglo.analysis.fragments(sim, {})
     print(string.format("  fragments %d, largest %d, second %d, third %d, f_gro %.3f",

@@ -11,39 +11,45 @@ void PairList::rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t 
 }
 
 void PairList::rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles) {
-  // Bonded pairs always survive, whatever the collider saw. They come in table order (sorted),
-  // so a collider that hands its pairs sorted costs a linear merge instead of a sort.
-  const auto listed = std::ptrdiff_t(pairs.size());
-  for (size_t k = 0; k < size(); ++k)
-    if (bonded[k]) pairs.emplace_back(first[k], second[k]);
-  if (std::is_sorted(pairs.begin(), pairs.begin() + listed))
-    std::inplace_merge(pairs.begin(), pairs.begin() + listed, pairs.end());
-  else
-    std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-
-  // Old pairs are sorted by (first, second) too: a merge finds each new pair's old index.
-  from_.assign(pairs.size(), -1);
+  // A collider that hands its pairs sorted (both of ours do) costs one linear merge here.
+  if (!std::is_sorted(pairs.begin(), pairs.end())) std::sort(pairs.begin(), pairs.end());
+  // One merge of the new pairs with the old table: the union of the new pairs and the bonded
+  // old ones (bonded pairs always survive, whatever the collider saw), each with its old index.
+  const size_t old = size();
+  new_first_.clear(), new_second_.clear(), from_.clear(), bonded_scratch_.clear();
+  auto keep = [&](uint32_t i, uint32_t j, int64_t from, uint8_t b) {
+    new_first_.push_back(i), new_second_.push_back(j), from_.push_back(from);
+    bonded_scratch_.push_back(b);
+  };
   size_t o = 0;
   for (size_t k = 0; k < pairs.size(); ++k) {
     const uint64_t want = key(pairs[k].first, pairs[k].second);
-    while (o < size() && key(first[o], second[o]) < want) ++o;
-    if (o < size() && key(first[o], second[o]) == want) from_[k] = int64_t(o);
+    if (k > 0 && want == key(pairs[k - 1].first, pairs[k - 1].second)) continue;  // duplicate
+    for (; o < old && key(first[o], second[o]) < want; ++o)
+      if (bonded[o]) keep(first[o], second[o], int64_t(o), 1);
+    if (o < old && key(first[o], second[o]) == want) {
+      keep(pairs[k].first, pairs[k].second, int64_t(o), bonded[o]);
+      ++o;
+    } else {
+      keep(pairs[k].first, pairs[k].second, -1, 0);
+    }
   }
-  bonded_scratch_.assign(pairs.size(), 0);
-  for (size_t k = 0; k < pairs.size(); ++k)
-    if (from_[k] >= 0) bonded_scratch_[k] = bonded[size_t(from_[k])];
-  bonded.swap(bonded_scratch_);
+  for (; o < old; ++o)
+    if (bonded[o]) keep(first[o], second[o], int64_t(o), 1);
+  pairs.clear();
+  first.swap(new_first_), second.swap(new_second_), bonded.swap(bonded_scratch_);
   for (auto& [name, s] : states_) s->remap(from_, nullptr);
+  invalidate_index(n_particles);
+}
 
-  first.resize(pairs.size());
-  second.resize(pairs.size());
-  for (size_t k = 0; k < pairs.size(); ++k) first[k] = pairs[k].first, second[k] = pairs[k].second;
-  reindex(n_particles);
+void PairList::invalidate_index(size_t n_particles) {
+  index_particles_ = n_particles;
+  index_valid_ = false;
   ++generation_;
 }
 
-void PairList::reindex(size_t n) {
+void PairList::reindex() const {
+  const size_t n = index_particles_;
   offsets_.assign(n + 1, 0);
   for (size_t k = 0; k < size(); ++k) ++offsets_[first[k] + 1], ++offsets_[second[k] + 1];
   for (size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
@@ -53,6 +59,7 @@ void PairList::reindex(size_t n) {
     incident_[fill_[first[k]]++] = uint32_t(k);
     incident_[fill_[second[k]]++] = uint32_t(k);
   }
+  index_valid_ = true;
 }
 
 size_t PairList::bonded_count() const {
@@ -85,8 +92,7 @@ void PairList::renumber(const std::vector<uint32_t>& order, size_t n) {
   }
   bonded.swap(new_bonded);
   for (auto& [name, s] : states_) s->remap(from, &flipped);
-  reindex(n);
-  ++generation_;
+  invalidate_index(n);
 }
 
 void PairList::restore(std::vector<uint32_t> f, std::vector<uint32_t> s, std::vector<uint8_t> b,
@@ -99,15 +105,13 @@ void PairList::restore(std::vector<uint32_t> f, std::vector<uint32_t> s, std::ve
   first = std::move(f), second = std::move(s), bonded = std::move(b);
   const std::vector<int64_t> fresh(first.size(), -1);
   for (auto& [name, st] : states_) st->remap(fresh, nullptr);
-  reindex(n_particles);
-  ++generation_;
+  invalidate_index(n_particles);
 }
 
 void PairList::clear() {
   first.clear(), second.clear(), bonded.clear();
   for (auto& [name, s] : states_) s->remap({}, nullptr);
-  offsets_.clear(), incident_.clear();
-  ++generation_;
+  invalidate_index(0);
 }
 
 }  // namespace agglo

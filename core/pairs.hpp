@@ -140,8 +140,16 @@ class PairList {
   }
 
   // Pairs of particle i: pair indices in incident[offsets[i] .. offsets[i+1]), ascending.
-  const std::vector<uint32_t>& offsets() const { return offsets_; }
-  const std::vector<uint32_t>& incident() const { return incident_; }
+  // Built on the first call after a change of the table (not thread-safe: call it outside
+  // parallel regions).
+  const std::vector<uint32_t>& offsets() const {
+    if (!index_valid_) reindex();
+    return offsets_;
+  }
+  const std::vector<uint32_t>& incident() const {
+    if (!index_valid_) reindex();
+    return incident_;
+  }
 
   size_t bonded_count() const;
 
@@ -156,13 +164,17 @@ class PairList {
   void clear();
 
  private:
-  void reindex(size_t n_particles);
+  void invalidate_index(size_t n_particles);  // the table changed: new generation, index stale
+  void reindex() const;
   std::map<std::string, std::unique_ptr<PairStateBase>> states_;
-  std::vector<uint32_t> offsets_, incident_;
-  // Scratch of rebuild() and reindex(), kept so that a rebuild does not allocate.
+  // The per-particle index, built on demand (only parallel force gathers need it).
+  mutable std::vector<uint32_t> offsets_, incident_, fill_;
+  mutable bool index_valid_ = false;
+  size_t index_particles_ = 0;
+  // Scratch of rebuild(), kept so that a rebuild does not allocate.
   std::vector<int64_t> from_;
   std::vector<uint8_t> bonded_scratch_;
-  std::vector<uint32_t> fill_;
+  std::vector<uint32_t> new_first_, new_second_;
   uint64_t generation_ = 0;
 };
 

@@ -87,9 +87,34 @@ void Simulation::clear_forces() {
 void Simulation::step() {
   setup();
   if (scene.dt != checked_dt_) check_dt();  // also for single steps, once per new dt
-  for (auto& e : engines_) e->begin_step(*this);
+  if (!timing) {
+    for (auto& e : engines_) e->begin_step(*this);
+    clear_forces();
+    for (auto& e : engines_) e->step(*this);
+    return;
+  }
+  using clock = std::chrono::steady_clock;
+  const size_t n = engines_.size();
+  engine_seconds_.resize(n + 1, 0.0);
+  auto lap = [t = clock::now()](double& acc) mutable {
+    const auto now = clock::now();
+    acc += std::chrono::duration<double>(now - t).count();
+    t = now;
+  };
+  double ignore = 0;
+  lap(ignore);
+  for (size_t k = 0; k < n; ++k) engines_[k]->begin_step(*this), lap(engine_seconds_[k]);
   clear_forces();
-  for (auto& e : engines_) e->step(*this);
+  lap(engine_seconds_[n]);
+  for (size_t k = 0; k < n; ++k) engines_[k]->step(*this), lap(engine_seconds_[k]);
+}
+
+std::vector<Simulation::EngineTime> Simulation::timings() const {
+  std::vector<EngineTime> t;
+  for (size_t k = 0; k < engines_.size(); ++k)
+    t.push_back({engines_[k]->name(), k < engine_seconds_.size() ? engine_seconds_[k] : 0.0});
+  t.push_back({"clear_forces", engine_seconds_.size() > engines_.size() ? engine_seconds_.back() : 0.0});
+  return t;
 }
 
 uint64_t Simulation::run(const RunOptions& o) {

@@ -47,6 +47,15 @@ class Simulation {
   // Refuse dt above the stability limit unless the user insists.
   bool allow_unstable_dt = false;
 
+  // Wall time spent in each engine (begin_step + step) and in clearing the forces, summed
+  // over the steps made while `timing` was on (two clock reads per engine and step).
+  bool timing = false;
+  struct EngineTime {
+    std::string name;
+    double seconds;
+  };
+  std::vector<EngineTime> timings() const;
+
   // Runs one step of every engine. Calls setup() first if not done yet.
   void step();
   // Runs until one of the criteria in `o` is met; returns the number of steps made.
@@ -75,6 +84,7 @@ class Simulation {
   void check_dt();
   void clear_forces();
   std::vector<std::unique_ptr<Engine>> engines_;
+  std::vector<double> engine_seconds_;  // per engine, then one entry for clear_forces
   bool set_up_ = false;
   double checked_dt_ = 0;  // the dt last checked against the stability limit
   RunProgress run_;

@@ -331,8 +331,9 @@ int new_simulation(lua_State* L) {
       if (key == "dt") sim->scene.dt = check_number(L, -1, "dt");
       else if (key == "allow_unstable_dt") sim->allow_unstable_dt = lua_toboolean(L, -1);
       else if (key == "seed") sim->scene.rng.seed(uint64_t(check_number(L, -1, "seed")));
+      else if (key == "timing") sim->timing = lua_toboolean(L, -1);
       else throw Error("unknown simulation option '" + key + "'", "agglo.simulation",
-                       "valid options: dt, allow_unstable_dt, seed");
+                       "valid options: dt, allow_unstable_dt, seed, timing");
       lua_pop(L, 1);
     }
   }
@@ -464,6 +465,21 @@ int sim_contacts(lua_State* L) {
   return 1;
 }
 
+// {{name = engine, seconds = wall time}, ...} in engine order, then clear_forces.
+int sim_timings(lua_State* L) {
+  const auto t = check_sim(L).timings();
+  lua_createtable(L, int(t.size()), 0);
+  for (size_t k = 0; k < t.size(); ++k) {
+    lua_createtable(L, 0, 2);
+    lua_pushstring(L, t[k].name.c_str());
+    lua_setfield(L, -2, "name");
+    lua_pushnumber(L, t[k].seconds);
+    lua_setfield(L, -2, "seconds");
+    lua_rawseti(L, -2, lua_Integer(k + 1));
+  }
+  return 1;
+}
+
 int sim_save(lua_State* L) {
   const std::string path = lua_isnoneornil(L, 2) ? "" : check_string(L, 2, "checkpoint path");
   lua_pushstring(L, save_simulation(L, check_sim(L), path).c_str());
@@ -538,7 +554,8 @@ int sim_newindex(lua_State* L) {
   const std::string key = check_string(L, 2, "simulation field");
   if (key == "dt") sim.scene.dt = check_number(L, 3, "dt");
   else if (key == "allow_unstable_dt") sim.allow_unstable_dt = lua_toboolean(L, 3);
-  else throw Error("simulation field '" + key + "' cannot be set", "", "settable: dt, allow_unstable_dt");
+  else if (key == "timing") sim.timing = lua_toboolean(L, 3);
+  else throw Error("simulation field '" + key + "' cannot be set", "", "settable: dt, allow_unstable_dt, timing");
   return 0;
 }
 
@@ -619,6 +636,7 @@ void open_agglo(lua_State* L, const std::map<std::string, std::string>& override
       {"particles", guarded<sim_particles>}, {"run", guarded<sim_run>},
       {"step_once", guarded<sim_step>}, {"energy", guarded<sim_energy>},
       {"contacts", guarded<sim_contacts>}, {"stop", guarded<sim_stop>},
+      {"timings", guarded<sim_timings>},
       {"stable_dt", guarded<sim_stable_dt>}, {"find", guarded<sim_find>},
       {"save", guarded<sim_save>}, {"restore", guarded<sim_restore>},
       {"pos", guarded<get_vec<&Particles::pos>>}, {"vel", guarded<get_vec<&Particles::vel>>},
