@@ -337,7 +337,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const uint32_t* const first = pairs.first.data();
   const uint32_t* const second = pairs.second.data();
 
-#pragma omp parallel for schedule(dynamic, 1) if (parallel)
+#pragma omp parallel for schedule(static) if (parallel)
   for (long b = 0; b < lnb; ++b) {
     BlockSums sums;
     PairConst scratch;  // polydisperse scenes: this pair's constants
