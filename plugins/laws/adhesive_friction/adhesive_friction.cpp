@@ -8,6 +8,7 @@
 // warm start), the twisting angle and the previous evaluation's spring displacements, forces and
 // stored energy (for the second-order energy bookings). The sub-model combination is a template
 // instantiation chosen once at construction, so a switched-off mechanism costs nothing.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <omp.h>
@@ -267,9 +268,8 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
       const Vec3 a = law.acc_[i] - law.acc_[j];
       in.ax[l] = a.x(), in.ay[l] = a.y(), in.az[l] = a.z();
     }
-    const Vec3 &wi = p.angvel[i], &wj = p.angvel[j];
-    in.wix[l] = wi.x(), in.wiy[l] = wi.y(), in.wiz[l] = wi.z();
-    in.wjx[l] = wj.x(), in.wjy[l] = wj.y(), in.wjz[l] = wj.z();
+    const Vec3 w = p.angvel[i] - p.angvel[j];
+    in.wx[l] = w.x(), in.wy[l] = w.y(), in.wz[l] = w.z();
     const Quat &qi = p.orient[i], &qj = p.orient[j];
     in.qiw[l] = qi.w(), in.qix[l] = qi.x(), in.qiy[l] = qi.y(), in.qiz[l] = qi.z();
     in.qjw[l] = qj.w(), in.qjx[l] = qj.x(), in.qjy[l] = qj.y(), in.qjz[l] = qj.z();
@@ -279,14 +279,12 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     in.sx[l] = s.sx, in.phi[l] = s.phi, in.fvis[l] = s.fvis;
   }
   // Padding: lanes that are not bonded (never ok), with harmless finite values.
-  for (int l = lanes; l < kBatch; ++l) {
-    double* const fields[] = {in.dx, in.dy, in.dz, in.vx, in.vy, in.vz, in.ax, in.ay, in.az,
-                              in.wix, in.wiy, in.wiz, in.wjx, in.wjy, in.wjz, in.qix, in.qiy,
-                              in.qiz, in.qjx, in.qjy, in.qjz, in.nix, in.niy, in.niz, in.njx,
-                              in.njy, in.njz, in.phi, in.fvis, in.bonded};
-    for (double* f : fields) f[l] = 0;
-    in.dx[l] = 1, in.qiw[l] = 1, in.qjw[l] = 1, in.sx[l] = 1;
-  }
+  if (lanes == kBatch) return;
+  double* const zero[] = {in.dy, in.dz, in.vx, in.vy, in.vz, in.ax, in.ay, in.az, in.wx, in.wy,
+                          in.wz, in.qix, in.qiy, in.qiz, in.qjx, in.qjy, in.qjz, in.nix, in.niy,
+                          in.niz, in.njx, in.njy, in.njz, in.phi, in.fvis, in.bonded};
+  for (double* f : zero) std::fill(f + lanes, f + kBatch, 0.0);
+  for (double* f : {in.dx, in.qiw, in.qjw, in.sx}) std::fill(f + lanes, f + kBatch, 1.0);
 }
 
 // An ok lane's results into the contact's state and the pair's output (the pointers did not

@@ -20,7 +20,7 @@ struct BatchIn {
   alignas(64) double dx[kBatch], dy[kBatch], dz[kBatch];  // pos_i - pos_j
   alignas(64) double vx[kBatch], vy[kBatch], vz[kBatch];  // vel_i - vel_j (half step)
   alignas(64) double ax[kBatch], ay[kBatch], az[kBatch];  // acc_i - acc_j (previous forces)
-  alignas(64) double wix[kBatch], wiy[kBatch], wiz[kBatch], wjx[kBatch], wjy[kBatch], wjz[kBatch];
+  alignas(64) double wx[kBatch], wy[kBatch], wz[kBatch];  // angvel_i - angvel_j
   alignas(64) double qiw[kBatch], qix[kBatch], qiy[kBatch], qiz[kBatch];
   alignas(64) double qjw[kBatch], qjx[kBatch], qjy[kBatch], qjz[kBatch];
   alignas(64) double nix[kBatch], niy[kBatch], niz[kBatch];  // body-frame pointers
@@ -173,8 +173,7 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
       tjx = wj.y * nj.z - wj.z * nj.y, tjy = wj.z * nj.x - wj.x * nj.z, tjz = wj.x * nj.y - wj.y * nj.x;
     }
     if constexpr (Twisting) {
-      const double wn = (in.wix[l] - in.wjx[l]) * nx + (in.wiy[l] - in.wjy[l]) * ny +
-                        (in.wiz[l] - in.wjz[l]) * nz;
+      const double wn = in.wx[l] * nx + in.wy[l] * ny + in.wz[l] * nz;
       const double phi_raw = in.phi[l] + c.tau * wn;
       // Twisting slip: the angle is held at +-phi_crit.
       const bool twist = __builtin_fabs(phi_raw) > c.phi_crit;
