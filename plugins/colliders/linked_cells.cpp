@@ -9,10 +9,12 @@
 //     build's order (particles move little between builds, so an insertion sort is O(N));
 //  2. the occupied cells as (key, first particle) runs, and the particles' positions and radii
 //     copied in that order (contiguous reads in the pair search);
-//  3. for every cell, its own particles and those of the 13 forward neighbour cells (the half
-//     shell, as 4 column ranges of 3 consecutive keys plus the next cell of its own column),
-//     so every candidate pair is tested once; cells are shared among threads;
-//  4. the pairs ordered by (first, second) with a counting sort, handed to PairList::rebuild
+//  3. the columns of cells (same x, y) and each column's 4 forward neighbour columns;
+//  4. for every cell, its own particles and those of the 13 forward neighbour cells (the half
+//     shell: the next cell of its own column, and 3 consecutive keys in each neighbour
+//     column, found by a cursor per neighbour column), so every candidate pair is tested
+//     once; columns are shared among threads;
+//  5. the pairs ordered by (first, second) with a counting sort, handed to PairList::rebuild
 //     already sorted (no O(M log M) sort there).
 // Optionally (sort_every > 0) the particles themselves are renumbered into cell order every
 // sort_every builds, so that the pairs' particles are close in memory (Particles::permute +
@@ -35,6 +37,8 @@ constexpr int kBits = 21;  // bits per axis in a packed cell key
 constexpr int64_t kMaxCell = (int64_t(1) << kBits) - 2;
 // Below this many particles a parallel loop costs more in thread wake-ups than it saves.
 constexpr long kParallelMin = 4096;
+// Candidates tested at once, without branches, in the pair search.
+constexpr uint32_t kWindow = 4;
 
 using PairVec = std::vector<std::pair<uint32_t, uint32_t>>;
 
@@ -116,73 +120,124 @@ class LinkedCells final : public Engine {
     // 2. Occupied cells, and the particles' data in cell order.
     cell_key_.clear();
     cell_start_.clear();
-    spos_.resize(n);
-    srad_.resize(n);
+    // (Padded with kWindow lanes that never touch anything, for the fixed-size windows below.)
+    for (auto* v : {&sx_, &sy_, &sz_, &sr_}) v->assign(n + kWindow, std::numeric_limits<double>::quiet_NaN());
     for (size_t k = 0; k < n; ++k) {
       const uint32_t i = order_[k];
       if (k == 0 || key_[i] != cell_key_.back()) cell_key_.push_back(key_[i]), cell_start_.push_back(uint32_t(k));
-      spos_[k] = p.pos[i];
-      srad_[k] = p.radius[i];
+      sx_[k] = p.pos[i].x(), sy_[k] = p.pos[i].y(), sz_[k] = p.pos[i].z();
+      sr_[k] = p.radius[i];
     }
     cell_start_.push_back(uint32_t(n));
-
-    // 3. Half-shell search.
     const long nc = long(cell_key_.size());
+    // A sentinel cell (no particles, a key above any real one), so that the cursors below
+    // need no bounds checks.
+    cell_key_.push_back(std::numeric_limits<uint64_t>::max());
+
+    // 3. Columns: runs of cells with the same (x, y); each column's 4 forward neighbour columns
+    // (x, y+1), (x+1, y-1), (x+1, y), (x+1, y+1) by a cursor per direction (ncol: none, an
+    // empty column at the sentinel).
+    col_cell_.clear();
+    col_key_.clear();
+    for (long c = 0; c < nc; ++c) {
+      const uint64_t ck = cell_key_[size_t(c)] >> kBits;
+      if (col_key_.empty() || ck != col_key_.back()) col_key_.push_back(ck), col_cell_.push_back(uint32_t(c));
+    }
+    const long ncol = long(col_key_.size());
+    col_cell_.push_back(uint32_t(nc));
+    col_cell_.push_back(uint32_t(nc));
+    col_key_.push_back(std::numeric_limits<uint64_t>::max());
+    col_nbr_.resize(size_t(4 * ncol));
+    {
+      const uint64_t dy = 1, dx = uint64_t(1) << kBits;  // in column-key units
+      const uint64_t toward[4] = {dy, dx - dy, dx, dx + dy};
+      size_t cur[4] = {0, 0, 0, 0};
+      for (long c = 0; c < ncol; ++c)
+        for (int d = 0; d < 4; ++d) {
+          const uint64_t want = col_key_[size_t(c)] + toward[d];
+          while (col_key_[cur[d]] < want) ++cur[d];
+          col_nbr_[size_t(4 * c + d)] = col_key_[cur[d]] == want ? uint32_t(cur[d]) : uint32_t(ncol);
+        }
+    }
+
+    // 4. Half-shell search, column by column: each cell against its own particles, the next
+    // cell of its column, and the cells z-1 .. z+1 of the 4 neighbour columns.
     const int threads = n > size_t(kParallelMin) ? omp_get_max_threads() : 1;
     found_.resize(size_t(threads));
     const uint64_t dy1 = uint64_t(1) << kBits, dx1 = uint64_t(1) << (2 * kBits);
-    // Column ranges [key + off - 1, key + off + 1] of the forward neighbour columns.
-    const uint64_t column[4] = {dy1, dx1 - dy1, dx1, dx1 + dy1};
+    const uint64_t column[4] = {dy1, dx1 - dy1, dx1, dx1 + dy1};  // in cell-key units
 #pragma omp parallel num_threads(threads) if (threads > 1)
     {
+      // Pairs found, as positions in cell order (mapped to particles below).
       auto& mine = found_[size_t(omp_get_thread_num())];
-      mine.clear();
-      auto test = [&](uint32_t a, uint32_t b) {
-        const double cut = srad_[a] + srad_[b] + reach;
-        if ((spos_[a] - spos_[b]).squaredNorm() <= cut * cut) {
-          const uint32_t i = order_[a], j = order_[b];
-          mine.emplace_back(std::min(i, j), std::max(i, j));
+      size_t cnt = 0;
+      const uint64_t* const keys = cell_key_.data();
+      const double *const sx = sx_.data(), *const sy = sy_.data(), *const sz = sz_.data(),
+                   *const sr = sr_.data();
+      // Particle a against the candidates b0 .. b1 - 1 (consecutive in cell order): a fixed
+      // window of kWindow candidates without branches (a range here holds 0 to 3 particles, so
+      // loops over it mispredict more than they work; padding lanes fail the test), a loop for
+      // the rare rest. Every candidate is written, and counted if it is a pair.
+      auto window = [&](uint32_t a, uint32_t b0, uint32_t b1) {
+        if (mine.size() < cnt + kWindow + (b1 - b0)) mine.resize(2 * (cnt + kWindow + (b1 - b0)));
+        std::pair<uint32_t, uint32_t>* const out = mine.data();
+        const double ax = sx[a], ay = sy[a], az = sz[a], ra = sr[a] + reach;
+        for (uint32_t q = 0; q < kWindow; ++q) {
+          const uint32_t b = b0 + q;
+          const double dx = ax - sx[b], dy = ay - sy[b], dz = az - sz[b], cut = ra + sr[b];
+          out[cnt] = {a, b};
+          cnt += size_t((b < b1) & (dx * dx + dy * dy + dz * dz <= cut * cut));
+        }
+        for (uint32_t b = b0 + kWindow; b < b1; ++b) {
+          const double dx = ax - sx[b], dy = ay - sy[b], dz = az - sz[b], cut = ra + sr[b];
+          out[cnt] = {a, b};
+          cnt += size_t(dx * dx + dy * dy + dz * dz <= cut * cut);
         }
       };
-      // Occupied cells with keys in [from, to]. Consecutive cells look at increasing keys in
-      // each column, so a cursor per column walks forward (a binary search only where a
-      // thread's run of cells starts).
-      size_t cursor[4] = {0, 0, 0, 0};
-      long last = -2;
-      auto cells_in = [&](int col, uint64_t from, uint64_t to, bool fresh, uint32_t& b0, uint32_t& b1) {
-        size_t& it = cursor[col];
-        if (fresh)
-          it = size_t(std::lower_bound(cell_key_.begin(), cell_key_.end(), from) - cell_key_.begin());
-        else
-          while (it < cell_key_.size() && cell_key_[it] < from) ++it;
-        size_t end = it;
-        while (end < cell_key_.size() && cell_key_[end] <= to) ++end;
-        b0 = cell_start_[it];
-        b1 = cell_start_[end];
-      };
-#pragma omp for schedule(dynamic, 512)
-      for (long c = 0; c < nc; ++c) {
-        const bool fresh = c != last + 1;
-        last = c;
-        const uint64_t key = cell_key_[size_t(c)];
-        const uint32_t a0 = cell_start_[size_t(c)], a1 = cell_start_[size_t(c) + 1];
-        for (uint32_t a = a0; a < a1; ++a)
-          for (uint32_t b = a + 1; b < a1; ++b) test(a, b);
-        if (size_t(c) + 1 < cell_key_.size() && cell_key_[size_t(c) + 1] == key + 1) {
-          const uint32_t b1 = cell_start_[size_t(c) + 2];
-          for (uint32_t a = a0; a < a1; ++a)
-            for (uint32_t b = a1; b < b1; ++b) test(a, b);
-        }
-        for (int col = 0; col < 4; ++col) {
-          uint32_t b0, b1;
-          cells_in(col, key + column[col] - 1, key + column[col] + 1, fresh, b0, b1);
-          for (uint32_t a = a0; a < a1; ++a)
-            for (uint32_t b = b0; b < b1; ++b) test(a, b);
+#pragma omp for schedule(dynamic, 64)
+      for (long col = 0; col < ncol; ++col) {
+        // A cursor per neighbour column, at its first cell. Keys beyond a column's last cell
+        // belong to later columns and are larger than any key of it: they stop the cursors.
+        size_t cursor[4];
+        for (int d = 0; d < 4; ++d) cursor[d] = col_cell_[col_nbr_[size_t(4 * col + d)]];
+        for (uint32_t c = col_cell_[size_t(col)]; c < col_cell_[size_t(col) + 1]; ++c) {
+          const uint64_t key = keys[c];
+          const uint32_t a0 = cell_start_[c], a1 = cell_start_[c + 1];
+          // The rest of its own cell and the next cell of its column are consecutive.
+          const uint32_t own_end = keys[c + 1] == key + 1 ? cell_start_[c + 2] : a1;
+          uint32_t b0[4], b1[4];
+          for (int d = 0; d < 4; ++d) {
+            // Cells with keys in [from, to] (3 consecutive keys at most). The cursor moves by
+            // zero or one cell nearly always: steps without branches, a loop for longer jumps.
+            const uint64_t from = key + column[d] - 1, to = key + column[d] + 1;
+            size_t it = cursor[d];
+            it += keys[it] < from;
+            it += keys[it] < from;
+            while (keys[it] < from) ++it;
+            cursor[d] = it;
+            size_t end = it;
+            end += keys[end] <= to;
+            end += keys[end] <= to;
+            end += keys[end] <= to;
+            b0[d] = cell_start_[it], b1[d] = cell_start_[end];
+          }
+          for (uint32_t a = a0; a < a1; ++a) {
+            window(a, a + 1, own_end);
+            for (int d = 0; d < 4; ++d) window(a, b0[d], b1[d]);
+          }
         }
       }
+      mine.resize(cnt);
     }
 
-    // 4. Counting sort by first, then by second within each first (short runs).
+    // Cell-order positions to particles, (i < j).
+    for (auto& f : found_)
+      for (auto& pr : f) {
+        const uint32_t i = order_[pr.first], j = order_[pr.second];
+        pr = {std::min(i, j), std::max(i, j)};
+      }
+
+    // 5. Counting sort by first, then by second within each first (short runs).
     size_t m = 0;
     for (const auto& f : found_) m += f.size();
     count_.assign(n + 1, 0);
@@ -253,11 +308,10 @@ class LinkedCells final : public Engine {
   std::vector<Vec3> ref_;  // positions at the last build
   uint64_t generation_ = 0;
   // Scratch kept between builds (no allocation once sizes settle).
-  std::vector<uint64_t> key_, cell_key_;
-  std::vector<uint32_t> order_, cell_start_;
+  std::vector<uint64_t> key_, cell_key_, col_key_;
+  std::vector<uint32_t> order_, cell_start_, col_cell_, col_nbr_;
   std::vector<size_t> count_;
-  std::vector<Vec3> spos_;
-  std::vector<double> srad_;
+  std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
   std::vector<PairVec> found_;
   PairVec pairs_;  // the sorted list handed to PairList::rebuild_from
 };
