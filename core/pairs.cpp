@@ -71,19 +71,28 @@ size_t PairList::bonded_count() const {
 void PairList::renumber(const std::vector<uint32_t>& order, size_t n) {
   std::vector<uint32_t> new_index(order.size());
   for (size_t k = 0; k < order.size(); ++k) new_index[order[k]] = uint32_t(k);
-  std::vector<std::pair<uint32_t, uint32_t>> renamed(size());
-  std::vector<size_t> idx(size());
-  std::vector<uint8_t> swapped_old(size());
-  for (size_t k = 0; k < size(); ++k) {
-    uint32_t a = new_index[first[k]], b = new_index[second[k]];
+  const size_t m = size();
+  std::vector<std::pair<uint32_t, uint32_t>> renamed(m);
+  std::vector<uint8_t> swapped_old(m);
+  std::vector<uint32_t> start(n + 1, 0);
+  for (size_t k = 0; k < m; ++k) {
+    const uint32_t a = new_index[first[k]], b = new_index[second[k]];
     swapped_old[k] = a > b;
     renamed[k] = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
-    idx[k] = k;
+    ++start[renamed[k].first + 1];
   }
-  std::sort(idx.begin(), idx.end(), [&](size_t x, size_t y) { return renamed[x] < renamed[y]; });
-  std::vector<int64_t> from(size());
-  std::vector<uint8_t> new_bonded(size()), flipped(size());
-  for (size_t k = 0; k < size(); ++k) {
+  // The new order of the pairs: counting sort by first, then insertion sort of each (short)
+  // run by second; O(M) where a comparison sort was most of a renumbering.
+  for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  std::vector<size_t> idx(m);
+  for (size_t k = 0; k < m; ++k) idx[start[renamed[k].first]++] = k;
+  for (size_t i = 0, b = 0; i < n; b = start[i], ++i)  // start[i] is now the end of run i
+    for (size_t k = b + 1; k < start[i]; ++k)
+      for (size_t q = k; q > b && renamed[idx[q]].second < renamed[idx[q - 1]].second; --q)
+        std::swap(idx[q], idx[q - 1]);
+  std::vector<int64_t> from(m);
+  std::vector<uint8_t> new_bonded(m), flipped(m);
+  for (size_t k = 0; k < m; ++k) {
     from[k] = int64_t(idx[k]);
     first[k] = renamed[idx[k]].first;
     second[k] = renamed[idx[k]].second;

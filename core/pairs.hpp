@@ -70,14 +70,17 @@ class PairState final : public PairStateBase {
   void remap(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped) override {
     // Into the spare array of the last remap (no allocation, no fresh pages once sizes settle).
     spare_.resize(from.size());
-    for (size_t k = 0; k < from.size(); ++k) {
-      if (from[k] < 0) {
-        spare_[k] = T{};
+    const long m = long(from.size());
+    // In parallel for large tables (a pure copy: the same result on any number of threads).
+#pragma omp parallel for schedule(static) if (m > 16384)
+    for (long k = 0; k < m; ++k) {
+      if (from[size_t(k)] < 0) {
+        spare_[size_t(k)] = T{};
         continue;
       }
-      spare_[k] = std::move(data[size_t(from[k])]);
+      spare_[size_t(k)] = std::move(data[size_t(from[size_t(k)])]);
       if constexpr (requires(T& t) { t.flip(); })
-        if (flipped && (*flipped)[k]) spare_[k].flip();
+        if (flipped && (*flipped)[size_t(k)]) spare_[size_t(k)].flip();
     }
     data.swap(spare_);
   }
