@@ -176,7 +176,40 @@ class AdhesiveFriction final : public Engine {
   double mono_r_ = 0;
   PairConst mono_c_;
   std::vector<Vec3> acc_;
-  std::vector<PairOut> out_;                 // per pair, this evaluation (parallel loops only)
+  // Parallel evaluations: each particle's owning part (-1: shared), the shared particles, and
+  // the outputs of pairs that touch a shared particle; for the pair table of generation
+  // owner_generation_ split into owner_parts_ parts.
+  std::vector<int8_t> owner_;
+  std::vector<uint32_t> shared_;
+  std::vector<PairOut> out_;
+  uint64_t owner_generation_ = 0;
+  int owner_parts_ = 0;
+  size_t owner_n_ = 0;
+  // Which part owns each particle when the nb blocks of pairs are split into `parts` ranges.
+  void assign_owners(const PairList& pairs, size_t n, int parts, size_t nb) {
+    if (pairs.generation() == owner_generation_ && parts == owner_parts_ && n == owner_n_) return;
+    owner_generation_ = pairs.generation(), owner_parts_ = parts, owner_n_ = n;
+    const auto& off = pairs.offsets();
+    const auto& inc = pairs.incident();
+    if (off.size() != n + 1)
+      throw Error("pair index out of date (no collider before the law?)", kKey);
+    auto part_of = [&](uint32_t k) {  // the part whose block range holds pair k
+      const size_t b = k / kBlock;
+      int t = int(b * size_t(parts) / nb);
+      while (t + 1 < parts && nb * size_t(t + 1) / size_t(parts) <= b) ++t;
+      while (t > 0 && nb * size_t(t) / size_t(parts) > b) --t;
+      return t;
+    };
+    owner_.assign(n, 0);
+    shared_.clear();
+    for (size_t i = 0; i < n; ++i) {
+      if (off[i] == off[i + 1]) continue;
+      const int lo = part_of(inc[off[i]]), hi = part_of(inc[off[i + 1] - 1]);  // ascending
+      if (lo == hi) owner_[i] = int8_t(lo);
+      else owner_[i] = -1, shared_.push_back(uint32_t(i));
+    }
+    out_.resize(pairs.size());
+  }
   std::vector<std::array<double, 5>> dis_;   // per block: connection, rolling, sliding, twisting, viscous
   // Elapsed time since the last evaluation is dt if begin_step() ran in between (a regular
   // step), 0 otherwise (the evaluation of the initial forces in Simulation::setup, a repeated
@@ -319,32 +352,35 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const size_t m = pairs.size();
   const size_t nb = (m + kBlock - 1) / kBlock;
   law.dis_.assign(nb, {0.0, 0.0, 0.0, 0.0, 0.0});
-  const long lnb = long(nb);
   // Monodisperse scenes take the vectorised common path (batch.hpp) first.
   const bool batched = law.mono_ && law.vector_path_;
   const BatchConst bc = batch_constants(law, tau, h);
   const PairLoop ctx{p, pairs, st, law.mono_ ? &law.mono_c_ : nullptr, &law.m_,
                      Viscous ? law.acc_.data() : nullptr, dt, h, tau, tol, first_eval};
 
-  // A serial loop adds each pair's force to its particles as it goes (in ascending pair
-  // order, block by block); a parallel one writes every pair's output, and the particles
-  // gather theirs afterwards in the same ascending order: the sums are the same either way.
+  // The pair blocks are split into `parts` consecutive ranges (one per thread). A particle
+  // whose pairs all lie in one part is that part's own: it adds their forces as it goes, in
+  // ascending pair order. The few particles near a boundary between parts (shared) gather
+  // theirs afterwards from the pairs' outputs, in the same ascending order. So the sums are
+  // those of a serial loop, whatever the number of threads.
   const bool parallel = m > kParallelPairs && omp_get_max_threads() > 1;
-  if (parallel) law.out_.resize(m);
+  const int parts = parallel ? omp_get_max_threads() : 1;
+  if (parallel) law.assign_owners(pairs, p.size(), parts, nb);
   const uint8_t* const bonded = pairs.bonded.data();
   const uint32_t* const first = pairs.first.data();
   const uint32_t* const second = pairs.second.data();
+  const int8_t* const owner = law.owner_.data();
 
-#pragma omp parallel for schedule(static) if (parallel)
-  for (long b = 0; b < lnb; ++b) {
+#pragma omp parallel for schedule(static, 1) if (parallel)
+  for (int part = 0; part < parts; ++part) {
+  const long b_begin = long(nb) * part / parts, b_end = long(nb) * (part + 1) / parts;
+  for (long b = b_begin; b < b_end; ++b) {
     BlockSums sums;
     PairConst scratch;  // polydisperse scenes: this pair's constants
     BatchIn in;
     BatchOut bo;
-    std::array<PairOut, kBlock> local;
+    std::array<PairOut, kBlock> o;  // o[k - k_begin] for pair k
     const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
-    // This block's outputs: o[k - k_begin] for pair k.
-    PairOut* const o = parallel ? law.out_.data() + k_begin : local.data();
     if (!batched) {
       for (size_t k = k_begin; k < k_end; ++k)
         evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
@@ -370,38 +406,38 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         }
       }
     }
-    if (!parallel) {
-      // Pairs not in contact contribute nothing (and are skipped by the gather, too).
-      for (size_t k = k_begin; k < k_end; ++k) {
-        if (!bonded[k]) continue;
-        const uint32_t i = first[k], j = second[k];
-        const PairOut& ok = o[k - k_begin];
+    // The block's forces onto its own particles; pairs not in contact contribute nothing.
+    for (size_t k = k_begin; k < k_end; ++k) {
+      if (!bonded[k]) continue;
+      const uint32_t i = first[k], j = second[k];
+      const PairOut& ok = o[k - k_begin];
+      const bool own_i = !parallel || owner[i] == part, own_j = !parallel || owner[j] == part;
+      if (own_i) {
         p.force[i] += ok.f;
-        p.force[j] -= ok.f;
-        if constexpr (kRot) p.torque[i] += ok.ti, p.torque[j] += ok.tj;
+        if constexpr (kRot) p.torque[i] += ok.ti;
       }
+      if (own_j) {
+        p.force[j] -= ok.f;
+        if constexpr (kRot) p.torque[j] += ok.tj;
+      }
+      if (!(own_i && own_j)) law.out_[k] = ok;  // for a shared particle's gather
     }
     law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
   }
+  }
 
   if (parallel) {
-    // Gather per particle, pairs in ascending order (what the serial loop adds).
+    // The shared particles gather their pairs' outputs in ascending order.
     const auto& off = pairs.offsets();
     const auto& inc = pairs.incident();
-    const long n = long(p.size());
-    if (off.size() != size_t(n) + 1)
-      throw Error("pair index out of date (no collider before the law?)", AdhesiveFriction::kKey);
-#pragma omp parallel for schedule(static) if (n > kParallelMin)
-    for (long i = 0; i < n; ++i) {
-      const uint32_t q0 = off[size_t(i)], q1 = off[size_t(i) + 1];
-      if (q0 == q1) continue;
+    for (const uint32_t i : law.shared_) {
       Vec3 f = p.force[i];
       Vec3 t = p.torque[i];
-      for (uint32_t q = q0; q < q1; ++q) {
+      for (uint32_t q = off[i]; q < off[i + 1]; ++q) {
         const uint32_t k = inc[q];
         if (!bonded[k]) continue;
         const PairOut& ok = law.out_[k];
-        if (first[k] == uint32_t(i)) {
+        if (first[k] == i) {
           f += ok.f;
           if constexpr (kRot) t += ok.ti;
         } else {
