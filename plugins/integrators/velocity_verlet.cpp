@@ -12,9 +12,9 @@ namespace agglo {
 namespace {
 
 // Below this many particles a parallel loop costs more in thread wake-ups than it saves.
-constexpr long kParallelMin = 4096;
+constexpr long kParallelMin = 1024;
 // Particles per piece of a parallel loop.
-constexpr long kChunk = 1024;
+constexpr long kChunk = 256;
 
 // Particles [begin, end): half kick, drift, and the orientation update for turns of less than
 // 0.02 rad (larger ones are left unchanged and counted). Raw arrays (Vec3 and Quat are packed

@@ -34,7 +34,7 @@ using namespace adhesive;
 // order, so the booked energies do not depend on the thread count either.
 constexpr size_t kBlock = 512;
 // Below this many pairs (particles) a parallel loop costs more in thread wake-ups than it saves.
-constexpr size_t kParallelPairs = 4096;
+constexpr size_t kParallelPairs = 1024;
 constexpr long kParallelMin = 4096;
 
 class AdhesiveFriction;
