@@ -10,15 +10,17 @@ runs, in turn and on that same particle file with the same material, dt and step
   * agglo (bench/run_agglo.lua: linked_cells + adhesive_friction + velocity_verlet, no
     recorders) with OMP_NUM_THREADS = 1 and 2.
 
-Each timing is the minimum over --repeat runs (the machine is shared: noise only adds time).
+Each timing is the minimum over --repeat runs (the machine is shared: noise only adds time);
+the two codes take turns, one run each per round, so that a slow spell hits both.
 Prints wall seconds per particle-step, the ratios, and writes a JSON and a markdown table.
 
-  /usr/bin/python3 bench/compare_lammps.py [--n 1000 5000 25000] [--steps 2000]
+  /usr/bin/python3 bench/compare_lammps.py [--n 1000 5000 25000 50000] [--steps 2000]
       [--threads 1 2] [--repeat 3] [--agglo build/agglo] [--out bench/results]
 """
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -37,10 +39,16 @@ def run(cmd, env=None):
     return p.stdout
 
 
+def pinned(args, threads):
+    """Single-thread (single-rank) runs of both codes on the same core: the two vCPUs of this
+    machine do not always run at the same speed (one may share its host core)."""
+    return ["taskset", "-c", str(args.pin)] if threads == 1 and args.pin >= 0 and shutil.which("taskset") else []
+
+
 def agglo_timing(args, file, steps, threads, out_json):
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_PROC_BIND="close", OMP_WAIT_POLICY="active")
-    cmd = [args.agglo, "run", "bench/run_agglo.lua", "file=" + file, "steps=%d" % steps,
-           "dt=%.17g" % args.dt, "repeat=%d" % args.repeat, "warmup=%d" % args.warmup,
+    cmd = pinned(args, threads) + [args.agglo, "run", "bench/run_agglo.lua", "file=" + file, "steps=%d" % steps,
+           "dt=%.17g" % args.dt, "repeat=1", "warmup=%d" % args.warmup,
            "out=" + out_json, "skin=%g" % args.skin, "sort_every=%d" % args.sort_every]
     run(cmd, env)
     with open(out_json) as f:
@@ -50,8 +58,8 @@ def agglo_timing(args, file, steps, threads, out_json):
 
 
 def lammps_timing(args, file, steps, ranks, out_json):
-    cmd = ["/usr/bin/python3", "bench/lammps/run_lammps.py", "--particles", file, "--steps", str(steps),
-           "--ranks", str(ranks), "--dt", "%.17g" % args.dt, "--shrink", "0", "--repeat", str(args.repeat),
+    cmd = pinned(args, ranks) + ["/usr/bin/python3", "bench/lammps/run_lammps.py", "--particles", file, "--steps", str(steps),
+           "--ranks", str(ranks), "--dt", "%.17g" % args.dt, "--shrink", "0", "--repeat", "1",
            "--out-json", out_json]
     run(cmd)
     with open(out_json) as f:
@@ -60,9 +68,52 @@ def lammps_timing(args, file, steps, ranks, out_json):
     return r
 
 
+def keep_fastest(results, t, r):
+    """Keeps the fastest of the runs for t threads, with every run's cost in all_runs."""
+    runs = results.get(t, {}).get("all_runs", []) + [r["seconds_per_particle_step"]]
+    if t not in results or r["seconds_per_particle_step"] < results[t]["seconds_per_particle_step"]:
+        results[t] = r
+    results[t]["all_runs"] = runs
+
+
+def targets(rows, threads):
+    """The issue's targets, each with the measured values and whether they are met."""
+    def cost(res, code, t):
+        return res[code].get(t, {}).get("seconds_per_particle_step")
+
+    def verdict(ok):
+        return "met" if ok else "NOT met"
+
+    out = []
+    ratios = [(r["n_particles"], cost(r, "lammps", 1) / cost(r, "agglo", 1)) for r in rows
+              if cost(r, "lammps", 1) and cost(r, "agglo", 1)]
+    if ratios:
+        out.append("1 thread, LAMMPS 1 rank / agglo >= 3: %s (%s)" % (
+            verdict(min(x for _, x in ratios) >= 3), ", ".join("N=%d: %.2f" % nr for nr in ratios)))
+    if 2 in threads:
+        ups = [(r["n_particles"], cost(r, "agglo", 1) / cost(r, "agglo", 2)) for r in rows
+               if cost(r, "agglo", 1) and cost(r, "agglo", 2)]
+        if ups:
+            out.append("2 threads >= 1.8x agglo's 1 thread: %s (%s)" % (
+                verdict(min(x for _, x in ups) >= 1.8), ", ".join("N=%d: %.2f" % nr for nr in ups)))
+        vs = [(r["n_particles"], cost(r, "lammps", 2) / cost(r, "agglo", 2)) for r in rows
+              if cost(r, "lammps", 2) and cost(r, "agglo", 2)]
+        if vs:
+            out.append("2 threads, LAMMPS 2 ranks / agglo (for reference): %s" %
+                       ", ".join("N=%d: %.2f" % nr for nr in vs))
+    for t in threads:
+        cs = [cost(r, "agglo", t) for r in rows if cost(r, "agglo", t)]
+        if len(cs) > 1:
+            out.append("cost linear in N, %d thread(s): max/min = %.3f over N = %s: %s (< 1.2)" % (
+                t, max(cs) / min(cs), "/".join(str(r["n_particles"]) for r in rows),
+                verdict(max(cs) / min(cs) < 1.2)))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--n", type=int, nargs="+", default=[1000, 5000, 25000], help="grains per aggregate")
+    ap.add_argument("--n", type=int, nargs="+", default=[1000, 5000, 25000, 50000],
+                    help="grains per aggregate (the issue: 2 x 10^3 to 2 x 5 x 10^4 grains)")
     ap.add_argument("--steps", type=int, default=2000, help="steps per timed run (at most; see --work)")
     ap.add_argument("--work", type=float, default=2e7,
                     help="cap on particle-steps per timed run: steps = min(steps, work / N_total)")
@@ -74,9 +125,14 @@ def main(argv=None):
     ap.add_argument("--sort-every", type=int, default=0, help="agglo: renumber particles every K list builds")
     ap.add_argument("--agglo", default=os.path.join(ROOT, "build", "agglo"))
     ap.add_argument("--no-lammps", action="store_true", help="agglo only")
+    ap.add_argument("--pin", type=int, default=0,
+                    help="core for the 1-thread / 1-rank runs of both codes (-1: not pinned)")
     ap.add_argument("--out", default=os.path.join(ROOT, "bench", "results"))
     args = ap.parse_args(argv)
 
+    if not args.no_lammps and not shutil.which("lmp"):
+        raise SystemExit("compare_lammps: LAMMPS (lmp) not found; install it with tools/install_peers.sh, "
+                         "or pass --no-lammps")
     os.makedirs(args.out, exist_ok=True)
     rows = []
     load0 = os.getloadavg()
@@ -89,15 +145,20 @@ def main(argv=None):
         steps = max(100, min(args.steps, int(args.work / ntot)))
         res = {"n_per_aggregate": n, "n_particles": ntot, "steps": steps, "agglo": {}, "lammps": {}}
         for t in args.threads:
-            if not args.no_lammps:
-                r = lammps_timing(args, file, steps, t, os.path.join(args.out, "lammps_%d_%d.json" % (n, t)))
-                res["lammps"][t] = r
-                print("N = %6d  LAMMPS %d rank(s):   %.4g us/particle-step  (load %.1f)" %
-                      (ntot, t, 1e6 * r["seconds_per_particle_step"], os.getloadavg()[0]), flush=True)
-            r = agglo_timing(args, file, steps, t, os.path.join(args.out, "agglo_%d_%d.json" % (n, t)))
-            res["agglo"][t] = r
-            print("N = %6d  agglo  %d thread(s): %.4g us/particle-step  (load %.1f)" %
-                  (ntot, t, 1e6 * r["seconds_per_particle_step"], os.getloadavg()[0]), flush=True)
+            # The two codes take turns, one run each per round, so that a slow spell of this
+            # shared machine hits both; each keeps its fastest run (noise only adds time).
+            for k in range(args.repeat):
+                if not args.no_lammps:
+                    r = lammps_timing(args, file, steps, t, os.path.join(args.out, "lammps_%d_%d.json" % (n, t)))
+                    keep_fastest(res["lammps"], t, r)
+                r = agglo_timing(args, file, steps, t, os.path.join(args.out, "agglo_%d_%d.json" % (n, t)))
+                keep_fastest(res["agglo"], t, r)
+            for code in ("lammps", "agglo"):
+                if t in res[code]:
+                    r = res[code][t]
+                    print("N = %6d  %-6s %d thread(s)/rank(s): %.4g us/particle-step (runs: %s; load %.1f)" % (
+                        ntot, code, t, 1e6 * r["seconds_per_particle_step"],
+                        " ".join("%.4g" % (1e6 * x) for x in r["all_runs"]), os.getloadavg()[0]), flush=True)
         rows.append(res)
 
     # Table.
@@ -113,22 +174,23 @@ def main(argv=None):
                 "%.4f" % (1e6 * l) if l else "-", "%.2f" % (l / a) if l else "-",
                 "%.2f" % (a1 / a) if a1 else "-"))
     table = "\n".join(lines)
-    a1s = [r["agglo"][1]["seconds_per_particle_step"] for r in rows if 1 in r["agglo"]]
     summary = {
         "rows": rows,
         "loadavg_before": load0,
         "loadavg_after": os.getloadavg(),
         "seconds": time.time() - t_start,
-        "linearity_max_over_min_1thread": (max(a1s) / min(a1s)) if a1s else None,
+        "targets": targets(rows, args.threads),
     }
     with open(os.path.join(args.out, "compare.json"), "w") as f:
         json.dump(summary, f, indent=2, default=str)
     with open(os.path.join(args.out, "compare.md"), "w") as f:
-        f.write(table + "\n\nload average (1 min) before %.2f, after %.2f\n" % (load0[0], os.getloadavg()[0]))
+        f.write(table + "\n\n" + "\n".join("- " + t for t in summary["targets"]) +
+                "\n\nload average (1 min) before %.2f, after %.2f\n" % (load0[0], os.getloadavg()[0]))
     print()
     print(table)
-    print("\nper particle-step cost, 1 thread, max/min over N: %s" %
-          ("%.3f" % summary["linearity_max_over_min_1thread"] if a1s else "-"))
+    print()
+    for line in summary["targets"]:
+        print(line)
     print("load average (1 min) before %.2f, after %.2f; wrote %s/compare.{json,md}" %
           (load0[0], os.getloadavg()[0], args.out))
 

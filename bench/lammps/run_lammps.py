@@ -228,7 +228,8 @@ def mpirun_cmd(args):
         return []
     launcher = shutil.which(args.mpirun)
     if launcher is None:
-        raise RuntimeError("mpirun launcher %r not found" % args.mpirun)
+        raise SystemExit("run_lammps: MPI launcher %r not found; install it with tools/install_peers.sh"
+                         % args.mpirun)
     cmd = [launcher, "-np", str(args.ranks)]
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         cmd.append("--allow-run-as-root")
@@ -320,7 +321,10 @@ def main(argv=None):
     write_data(os.path.join(workdir, "data.lmp"), pos_l, rad, vel, group, mat["rho"], margin=2.0 * r1)
     write_input(os.path.join(workdir, "in.lmp"), "data.lmp", p, args, r1, float(rad.max()), args.check)
 
-    lmp = shutil.which(args.lmp) or args.lmp
+    lmp = shutil.which(args.lmp)
+    if not lmp:
+        raise SystemExit("run_lammps: LAMMPS binary %r not found; install it with tools/install_peers.sh"
+                         % args.lmp)
     cmd = mpirun_cmd(args) + [lmp, "-in", "in.lmp", "-log", "log.lammps", "-screen", "none", "-nocite"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
     logpath = os.path.join(workdir, "log.lammps")
