@@ -263,6 +263,7 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
   b.xi_lim2 = xlim * xlim;
   b.zeta_lim2 = zlim * zlim;
   b.phi_crit = c.phi_crit;
+  b.xi_crit = c.xi_crit, b.zeta_crit = c.zeta_crit;
   b.tau = tau;
   b.h = h;
   return b;
@@ -270,7 +271,7 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
 
 // Lanes [0, lanes) of a batch from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
 constexpr int kPrefetch = 16;
-template <bool Viscous>
+template <bool Viscous, bool Corrections>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
                   const std::vector<ContactState>& st, const uint32_t* idx, int q0, int nq,
                   int lanes, BatchIn& in) {
@@ -310,6 +311,10 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     in.nix[l] = s.ni.x(), in.niy[l] = s.ni.y(), in.niz[l] = s.ni.z();
     in.njx[l] = s.nj.x(), in.njy[l] = s.nj.y(), in.njz[l] = s.nj.z();
     in.sx[l] = s.sx, in.phi[l] = s.phi, in.fvis[l] = s.fvis;
+    if constexpr (Corrections) {
+      in.xix0[l] = s.xi.x(), in.xiy0[l] = s.xi.y(), in.xiz0[l] = s.xi.z();
+      in.zx0[l] = s.zeta.x(), in.zy0[l] = s.zeta.y(), in.zz0[l] = s.zeta.z();
+    }
   }
   // Padding: lanes that are not bonded (never ok), with harmless finite values.
   if (lanes == kBatch) return;
@@ -318,12 +323,18 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
                           in.niz, in.njx, in.njy, in.njz, in.phi, in.fvis, in.bonded};
   for (double* f : zero) std::fill(f + lanes, f + kBatch, 0.0);
   for (double* f : {in.dx, in.qiw, in.qjw, in.sx}) std::fill(f + lanes, f + kBatch, 1.0);
+  if constexpr (Corrections)
+    for (double* f : {in.xix0, in.xiy0, in.xiz0, in.zx0, in.zy0, in.zz0}) std::fill(f + lanes, f + kBatch, 0.0);
 }
 
-// An ok lane's results into the contact's state and the pair's output (the pointers did not
-// move).
-template <bool Rolling, bool Sliding, bool Twisting>
-void store_lane(const BatchOut& b, int l, ContactState& s, PairOut& o) {
+// An ok lane's results into the contact's state (and its pointers if a correction moved them)
+// and the pair's output.
+template <bool Rolling, bool Sliding, bool Twisting, bool Corrections>
+[[gnu::always_inline]] inline void store_lane(const BatchOut& b, int l, ContactState& s, PairOut& o) {
+  if (Corrections && b.moved[l] != 0) {
+    s.ni = Vec3(b.nix[l], b.niy[l], b.niz[l]);
+    s.nj = Vec3(b.njx[l], b.njy[l], b.njz[l]);
+  }
   if constexpr (Rolling) s.xi = Vec3(b.xix[l], b.xiy[l], b.xiz[l]);
   if constexpr (Sliding) s.zeta = Vec3(b.zx[l], b.zy[l], b.zz[l]);
   if constexpr (Twisting) s.phi = b.phi[l];
@@ -335,6 +346,31 @@ void store_lane(const BatchOut& b, int l, ContactState& s, PairOut& o) {
   o.f = Vec3(b.ftx[l], b.fty[l], b.ftz[l]);
   o.ti = s.ti;
   o.tj = s.tj;
+}
+
+// The batches of the bonded pairs list[0 .. count): vectorised, each lane that is not ok by
+// the scalar code, except (plain variant) the slipping ones, which are listed in `slipping`
+// for the variant with corrections. Returns how many were listed. out[k - k0]: pair k's output.
+template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections>
+int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchConst& bc,
+                const uint32_t* list, int count, BatchIn& in, BatchOut& bo, BlockSums& sums,
+                PairConst& scratch, PairOut* out, size_t k0, uint32_t* slipping) {
+  auto& st = ctx.st;
+  int ns = 0;
+  for (int q0 = 0; q0 < count; q0 += kBatch) {
+    const int lanes = std::min(count - q0, kBatch);
+    gather_batch<Viscous, Corrections>(law, ctx.p, ctx.pairs, st, list, q0, count, lanes, in);
+    const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous, Corrections>(bc, in, bo);
+    sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
+    sums.viscous += w.viscous;
+    for (int l = 0; l < lanes; ++l) {
+      const size_t k = list[size_t(q0 + l)];
+      if (bo.ok[l] != 0) store_lane<Rolling, Sliding, Twisting, Corrections>(bo, l, st[k], out[k - k0]);
+      else if (!Corrections && bo.slip[l] != 0) slipping[ns++] = uint32_t(k);
+      else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, out[k - k0]);
+    }
+  }
+  return ns;
 }
 
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
@@ -387,24 +423,19 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
     } else {
       // Pairs not in contact: a distance test, and the scalar code for the few that touch.
       // The bonded ones are listed for the vector path, so that its lanes are all contacts.
-      std::array<uint32_t, kBlock> idx;
+      std::array<uint32_t, kBlock> idx, slipping;
       int nq = 0;
       for (size_t k = k_begin; k < k_end; ++k) {
         if (bonded[k]) idx[size_t(nq++)] = uint32_t(k);
         else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
       }
-      for (int q0 = 0; q0 < nq; q0 += kBatch) {
-        const int lanes = std::min(nq - q0, kBatch);
-        gather_batch<Viscous>(law, p, pairs, st, idx.data(), q0, nq, lanes, in);
-        const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous>(bc, in, bo);
-        sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
-        sums.viscous += w.viscous;
-        for (int l = 0; l < lanes; ++l) {
-          const size_t k = idx[size_t(q0 + l)];
-          if (bo.ok[l] == 0) evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
-          else store_lane<Rolling, Sliding, Twisting>(bo, l, st[k], o[k - k_begin]);
-        }
-      }
+      // The contacts, then those of them whose rolling or sliding spring yields, with the
+      // pointer corrections (batches of slipping contacts only: the corrections cost each
+      // lane four passes).
+      const int ns = run_batches<Rolling, Sliding, Twisting, Viscous, false>(
+          law, ctx, bc, idx.data(), nq, in, bo, sums, scratch, o.data(), k_begin, slipping.data());
+      run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), ns, in, bo,
+                                                             sums, scratch, o.data(), k_begin, nullptr);
     }
     // The block's forces onto its own particles; pairs not in contact contribute nothing.
     for (size_t k = k_begin; k < k_end; ++k) {

@@ -1,18 +1,22 @@
 #pragma once
-// The common case of a contact evaluation of law.adhesive_friction, vectorised over a batch of
-// contacts: a contact that was bonded and stays bonded, whose JKR solve converges within four
-// Newton steps from its warm start, and whose rolling and sliding springs stay within their
-// limits (a twisting slip is a blend). That is nearly every contact in nearly every step, and
+// The common cases of a contact evaluation of law.adhesive_friction, vectorised over a batch
+// of contacts: a contact that was bonded and stays bonded and whose JKR solve converges within
+// four Newton steps from its warm start. That is nearly every contact in nearly every step, and
 // it is straight-line arithmetic, so it runs as one `omp simd` loop over structure-of-arrays
-// lanes. A lane that leaves it (not bonded, breaking, a slow or odd solve, a yielding rolling
-// or sliding spring, a NaN) is marked not `ok`; the caller evaluates that contact with the general scalar code
-// (scalar_pair.hpp) from the untouched state. The arithmetic is the scalar code's, term for
-// term, so the two paths agree to round-off.
+// lanes. It comes in two variants:
+//  - the plain one, for springs that stay within their limits (a twisting slip is a blend): a
+//    lane whose rolling or sliding spring yields is marked `slip`;
+//  - the one with pointer corrections (Corrections = true), which the caller runs on a batch of
+//    only such lanes: up to four correction passes, each a blend, as the scalar loop does them.
+// A lane that leaves both (not bonded, breaking, a slow or odd solve, a NaN) is not `ok`; the
+// caller evaluates that contact with the general scalar code (scalar_pair.hpp) from the
+// untouched state. The arithmetic is the scalar code's, term for term, so the paths agree to
+// round-off.
 #include <cstdint>
 
 namespace agglo::adhesive {
 
-// Contacts per batch: 64 lanes of ~70 doubles stay in L1.
+// Contacts per batch: 64 lanes of ~80 doubles stay in L1.
 constexpr int kBatch = 64;
 
 // Per-lane inputs, gathered from the particles and the contact state.
@@ -27,6 +31,8 @@ struct BatchIn {
   alignas(64) double njx[kBatch], njy[kBatch], njz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];  // warm start, twist, viscous force
   alignas(64) double bonded[kBatch];                          // 1: bonded before this evaluation
+  // Corrections only: the spring displacements of the last evaluation (slip work).
+  alignas(64) double xix0[kBatch], xiy0[kBatch], xiz0[kBatch], zx0[kBatch], zy0[kBatch], zz0[kBatch];
 };
 
 // Per-lane results (meaningful where ok[l] != 0).
@@ -38,6 +44,10 @@ struct BatchOut {
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];
   alignas(64) double ftx[kBatch], fty[kBatch], ftz[kBatch];  // total force on i (with viscous)
   alignas(64) double ok[kBatch];
+  alignas(64) double slip[kBatch];  // plain variant: ok but for a yielding rolling or sliding spring
+  // Corrections only: whether the pointers moved, and then their new body-frame values.
+  alignas(64) double moved[kBatch];
+  alignas(64) double nix[kBatch], niy[kBatch], niz[kBatch], njx[kBatch], njy[kBatch], njz[kBatch];
 };
 
 // Slip and viscous work of a batch (J); only twisting slips and viscous work occur in the
@@ -54,6 +64,7 @@ struct BatchConst {
   double s_min, rhs_min, tol;            // Newton: breaking point, tolerance
   double kr, ks, kt, cv;                 // springs, viscous coefficient
   double xi_lim2, zeta_lim2, phi_crit;   // squared yield thresholds (1e-12 margin), twist limit
+  double xi_crit, zeta_crit;             // rolling and sliding limits
   double tau, h;                         // elapsed time since the last evaluation, dt/2
 };
 
@@ -83,6 +94,59 @@ struct V3 {
 }
 [[gnu::always_inline]] inline V3 tangential(const V3& v, const V3& n) { return v - dot(v, n) * n; }
 
+[[gnu::always_inline]] inline V3 unit(const V3& v) { return (1 / __builtin_sqrt(dot(v, v))) * v; }
+// m ? u : v, component by component (a struct-valued ?: stops the vectorisation).
+[[gnu::always_inline]] inline V3 pick(bool m, const V3& u, const V3& v) {
+  return {m ? u.x : v.x, m ? u.y : v.y, m ? u.z : v.z};
+}
+
+// Lab-frame pointers a, b of a lane during its pointer corrections, and whether the last pass
+// moved them (> 0) or not (0). Flat doubles, passed by value: a struct of structs, or one bound
+// to a reference, becomes a per-lane array in memory and stops the vectorisation.
+struct Pointers {
+  double ax, ay, az, bx, by, bz, moved;
+};
+[[gnu::always_inline]] inline Pointers pointers(const V3& a, const V3& b, double moved) {
+  return {a.x, a.y, a.z, b.x, b.y, b.z, moved};
+}
+// The sliding correction of one pass (scalar_pair.hpp): where |zeta| exceeds its limit, both
+// pointers move oppositely (keeping xi) so that |zeta| = zeta_crit.
+[[gnu::always_inline]] inline Pointers slide(const BatchConst& c, const V3& n, Pointers p, bool active) {
+  const V3 a{p.ax, p.ay, p.az}, b{p.bx, p.by, p.bz};
+  const V3 zeta = tangential(sliding0(c, n, a, b), n);
+  const double zn2 = dot(zeta, zeta);
+  const bool yield = active & (zn2 > c.zeta_lim2);
+  const V3 e = ((1 - c.zeta_crit / __builtin_sqrt(zn2)) / c.sum_r) * zeta;
+  return pointers(pick(yield, unit(a - e), a), pick(yield, unit(b + e), b), yield ? 1.0 : 0.0);
+}
+// The rolling correction of one pass: where |xi| exceeds its limit, the pointers move by
+// -e/r each (keeping zeta) so that |xi| = xi_crit.
+[[gnu::always_inline]] inline Pointers roll(const BatchConst& c, Pointers p, bool active) {
+  const V3 a{p.ax, p.ay, p.az}, b{p.bx, p.by, p.bz};
+  const V3 xi = c.R * (a + b);
+  const double xn2 = dot(xi, xi);
+  const bool yield = active & (xn2 > c.xi_lim2);
+  const V3 e = (1 - c.xi_crit / __builtin_sqrt(xn2)) * xi;
+  const V3 er{e.x / c.r, e.y / c.r, e.z / c.r};
+  return pointers(pick(yield, unit(a - er), a), pick(yield, unit(b - er), b), yield ? 1.0 : 0.0);
+}
+// One correction pass, sliding then rolling, on a lane still `active` (the previous pass moved
+// its pointers); inactive lanes keep theirs.
+// (if constexpr, not ?: : a struct-valued ?: is control flow to the vectoriser, even with a
+// constant condition.)
+template <bool Rolling, bool Sliding>
+[[gnu::always_inline]] inline Pointers correct(const BatchConst& c, const V3& n, Pointers p) {
+  const bool active = p.moved != 0;
+  if constexpr (Rolling && Sliding) {
+    const Pointers s = slide(c, n, p, active);
+    const Pointers r = roll(c, s, active);
+    return {r.ax, r.ay, r.az, r.bx, r.by, r.bz, s.moved + r.moved};
+  } else if constexpr (Sliding) {
+    return slide(c, n, p, active);
+  } else {
+    return roll(c, p, active);
+  }
+}
 // One Newton step on f(s) = 3 s^4 - 2 s - rhs; fp: f'(s).
 [[gnu::always_inline]] inline double newton_step(double s, double rhs, double& fp) {
   const double f = 3 * s * s * s * s - 2 * s - rhs;
@@ -101,11 +165,37 @@ struct V3 {
 // depend on its position in the pair list (an epilogue for a remainder would round
 // differently, and a restart, whose list differs, would not continue bit for bit). Returns
 // the slip and viscous work booked by the ok lanes.
-template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
+template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections>
 BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out) {
   const BatchConst c = constants;  // a local copy: the stores to `out` cannot alias it
-  double dis_t = 0, dis_v = 0;
-#pragma omp simd reduction(+ : dis_t, dis_v)
+  // Corrections: the corrected lab-frame pointers first, one pass per loop (inside the main
+  // loop, or four passes in one loop, GCC 12 gives up on vectorising).
+  alignas(64) double pax[kBatch], pay[kBatch], paz[kBatch], pbx[kBatch], pby[kBatch], pbz[kBatch];
+  alignas(64) double pmoved[kBatch], pfirst[kBatch], ux[kBatch], uy[kBatch], uz[kBatch];  // n
+  if constexpr (Corrections && (Rolling || Sliding)) {
+#pragma omp simd
+    for (int l = 0; l < kBatch; ++l) {
+      const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
+      const double inv_dist = 1 / __builtin_sqrt(dx * dx + dy * dy + dz * dz);
+      ux[l] = dx * inv_dist, uy[l] = dy * inv_dist, uz[l] = dz * inv_dist;
+      const V3 a = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], {in.nix[l], in.niy[l], in.niz[l]});
+      const V3 b = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], {in.njx[l], in.njy[l], in.njz[l]});
+      pax[l] = a.x, pay[l] = a.y, paz[l] = a.z, pbx[l] = b.x, pby[l] = b.y, pbz[l] = b.z;
+      pmoved[l] = 1;
+    }
+    for (int pass = 0; pass < 4; ++pass) {
+#pragma omp simd
+      for (int l = 0; l < kBatch; ++l) {
+        const Pointers p = correct<Rolling, Sliding>(
+            c, {ux[l], uy[l], uz[l]}, {pax[l], pay[l], paz[l], pbx[l], pby[l], pbz[l], pmoved[l]});
+        pax[l] = p.ax, pay[l] = p.ay, paz[l] = p.az, pbx[l] = p.bx, pby[l] = p.by, pbz[l] = p.bz;
+        pmoved[l] = p.moved;
+        if (pass == 0) pfirst[l] = p.moved;
+      }
+    }
+  }
+  double dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
+#pragma omp simd reduction(+ : dis_r, dis_s, dis_t, dis_v)
   for (int l = 0; l < kBatch; ++l) {
     const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
     const double dist = __builtin_sqrt(dx * dx + dy * dy + dz * dz);
@@ -151,15 +241,35 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
       // (Every V3 is const and set once: mutable structs in an omp simd loop become per-lane
       // arrays and are not vectorised.)
       const V3 n{nx, ny, nz};
-      // Lab-frame pointers.
-      const V3 ni = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], {in.nix[l], in.niy[l], in.niz[l]});
-      const V3 nj = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], {in.njx[l], in.njy[l], in.njz[l]});
+      // Lab-frame pointers (before any correction).
+      const V3 ni0 = rotate(in.qiw[l], in.qix[l], in.qiy[l], in.qiz[l], {in.nix[l], in.niy[l], in.niz[l]});
+      const V3 nj0 = rotate(in.qjw[l], in.qjx[l], in.qjy[l], in.qjz[l], {in.njx[l], in.njy[l], in.njz[l]});
+      // The pointers, corrected where a spring yields (Corrections: computed above).
+      const bool moved = Corrections && pfirst[l] != 0;
+      const V3 ni{Corrections ? pax[l] : ni0.x, Corrections ? pay[l] : ni0.y, Corrections ? paz[l] : ni0.z};
+      const V3 nj{Corrections ? pbx[l] : nj0.x, Corrections ? pby[l] : nj0.y, Corrections ? pbz[l] : nj0.z};
       // Displacements; z0: sliding displacement before projection onto the tangent plane.
       const V3 z0 = sliding0(c, n, ni, nj), zeta = tangential(z0, n), xi = c.R * (ni + nj);
-      // A yielding spring (its pointer corrections) is left to the scalar code: doing them here
-      // cost every lane four correction passes (1.7x slower in all, 2 x 1000 grains).
-      if constexpr (Sliding) ok = ok & (dot(zeta, zeta) <= c.zeta_lim2);
-      if constexpr (Rolling) ok = ok & (dot(xi, xi) <= c.xi_lim2);
+      if constexpr (!Corrections) {
+        // A yielding spring: the lane is for the variant with corrections.
+        bool within = true;
+        if constexpr (Sliding) within = within & (dot(zeta, zeta) <= c.zeta_lim2);
+        if constexpr (Rolling) within = within & (dot(xi, xi) <= c.xi_lim2);
+        out.slip[l] = ok & !within ? 1.0 : 0.0;
+        ok = ok & within;
+      } else {
+        // Slip work: the mean spring force over the step times the slip (second order).
+        const V3 zeta_raw = tangential(sliding0(c, n, ni0, nj0), n), xi_raw = c.R * (ni0 + nj0);
+        const V3 xi_prev{in.xix0[l], in.xiy0[l], in.xiz0[l]}, zeta_prev{in.zx0[l], in.zy0[l], in.zz0[l]};
+        if constexpr (Rolling) dis_r += ok & moved ? 0.5 * c.kr * dot(xi_prev + xi, xi_raw - xi) : 0.0;
+        if constexpr (Sliding) dis_s += ok & moved ? 0.5 * c.ks * dot(zeta_prev + zeta, zeta_raw - zeta) : 0.0;
+        // The new body-frame pointers (conjugate rotations).
+        const V3 bi = rotate(in.qiw[l], -in.qix[l], -in.qiy[l], -in.qiz[l], ni);
+        const V3 bj = rotate(in.qjw[l], -in.qjx[l], -in.qjy[l], -in.qjz[l], nj);
+        out.nix[l] = bi.x, out.niy[l] = bi.y, out.niz[l] = bi.z;
+        out.njx[l] = bj.x, out.njy[l] = bj.y, out.njz[l] = bj.z;
+        out.moved[l] = moved ? 1.0 : 0.0;
+      }
       if constexpr (Sliding) out.zx[l] = zeta.x, out.zy[l] = zeta.y, out.zz[l] = zeta.z;
       if constexpr (Rolling) out.xix[l] = xi.x, out.xiy[l] = xi.y, out.xiz[l] = xi.z;
       // Forces and torques: f -= exact gradient of U_s = k_s |zeta|^2 / 2;
@@ -198,8 +308,9 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
     }
     dis_t += ok ? dis_t_l : 0.0;
     out.ok[l] = ok ? 1.0 : 0.0;
+    if constexpr (!(Rolling || Sliding)) out.slip[l] = 0.0;
   }
-  return {0.0, 0.0, 0.0, dis_t, dis_v};
+  return {0.0, dis_r, dis_s, dis_t, dis_v};
 }
 
 }  // namespace agglo::adhesive
