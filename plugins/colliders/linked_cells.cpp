@@ -121,7 +121,10 @@ class LinkedCells final : public Engine {
     cell_key_.clear();
     cell_start_.clear();
     // (Padded with kWindow lanes that never touch anything, for the fixed-size windows below.)
-    for (auto* v : {&sx_, &sy_, &sz_, &sr_}) v->assign(n + kWindow, std::numeric_limits<double>::quiet_NaN());
+    for (auto* v : {&sx_, &sy_, &sz_, &sr_}) {
+      v->resize(n + kWindow);
+      std::fill(v->begin() + long(n), v->end(), std::numeric_limits<double>::quiet_NaN());
+    }
     for (size_t k = 0; k < n; ++k) {
       const uint32_t i = order_[k];
       if (k == 0 || key_[i] != cell_key_.back()) cell_key_.push_back(key_[i]), cell_start_.push_back(uint32_t(k));

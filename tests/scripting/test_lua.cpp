@@ -121,6 +121,35 @@ TEST_CASE("callbacks read the scene and can stop the run", "[lua]") {
   lua_pop(L, 1);
 }
 
+TEST_CASE("timing accounts each engine's wall time while it is on; sim.pairs counts listed pairs",
+          "[lua]") {
+  Interpreter lua;
+  lua_State* L = lua.state();
+  agglo::lua::run_file(L, fixture("timing.lua"));
+  CHECK(global_number(L, "pairs") == 1);
+  const char* expected[] = {"collider.linked_cells", "law.linear_spring",
+                            "integrator.velocity_verlet", "clear_forces"};
+  lua_getglobal(L, "names");
+  lua_getglobal(L, "seconds");
+  REQUIRE(luaL_len(L, -2) == 4);
+  double sum = 0;
+  for (int k = 1; k <= 4; ++k) {
+    lua_geti(L, -2, k);
+    CHECK(std::string(lua_tostring(L, -1)) == expected[k - 1]);
+    lua_geti(L, -2, k);
+    const double t = lua_tonumber(L, -1);
+    CHECK(t >= 0);
+    sum += t;
+    lua_pop(L, 2);
+  }
+  lua_pop(L, 2);
+  CHECK(sum > 0);
+  CHECK(sum <= global_number(L, "wall"));  // parts of the timed run, measured inside it
+  lua_getglobal(L, "unchanged");
+  CHECK(lua_toboolean(L, -1));  // nothing is added once timing is off
+  lua_pop(L, 1);
+}
+
 TEST_CASE("an out-of-range parameter names its range and unit and the script line", "[lua]") {
   const std::string msg = error_of("out_of_range.lua");
   CHECK_THAT(msg, Contains("out_of_range.lua:4:"));

@@ -400,7 +400,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   // theirs afterwards from the pairs' outputs, in the same ascending order. So the sums are
   // those of a serial loop, whatever the number of threads.
   const bool parallel = m > kParallelPairs && omp_get_max_threads() > 1;
-  const int parts = parallel ? omp_get_max_threads() : 1;
+  const int parts = parallel ? std::min(omp_get_max_threads(), 64) : 1;  // (owner_ is int8_t)
   if (parallel) law.assign_owners(pairs, p.size(), parts, nb);
   const uint8_t* const bonded = pairs.bonded.data();
   const uint32_t* const first = pairs.first.data();
@@ -409,52 +409,52 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
 
 #pragma omp parallel for schedule(static, 1) if (parallel)
   for (int part = 0; part < parts; ++part) {
-  const long b_begin = long(nb) * part / parts, b_end = long(nb) * (part + 1) / parts;
-  for (long b = b_begin; b < b_end; ++b) {
-    BlockSums sums;
-    PairConst scratch;  // polydisperse scenes: this pair's constants
-    BatchIn in;
-    BatchOut bo;
-    std::array<PairOut, kBlock> o;  // o[k - k_begin] for pair k
-    const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
-    if (!batched) {
-      for (size_t k = k_begin; k < k_end; ++k)
-        evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
-    } else {
-      // Pairs not in contact: a distance test, and the scalar code for the few that touch.
-      // The bonded ones are listed for the vector path, so that its lanes are all contacts.
-      std::array<uint32_t, kBlock> idx, slipping;
-      int nq = 0;
+    const long b_begin = long(nb) * part / parts, b_end = long(nb) * (part + 1) / parts;
+    for (long b = b_begin; b < b_end; ++b) {
+      BlockSums sums;
+      PairConst scratch;  // polydisperse scenes: this pair's constants
+      BatchIn in;
+      BatchOut bo;
+      std::array<PairOut, kBlock> o;  // o[k - k_begin] for pair k
+      const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
+      if (!batched) {
+        for (size_t k = k_begin; k < k_end; ++k)
+          evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+      } else {
+        // Pairs not in contact: a distance test, and the scalar code for the few that touch.
+        // The bonded ones are listed for the vector path, so that its lanes are all contacts.
+        std::array<uint32_t, kBlock> idx, slipping;
+        int nq = 0;
+        for (size_t k = k_begin; k < k_end; ++k) {
+          if (bonded[k]) idx[size_t(nq++)] = uint32_t(k);
+          else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+        }
+        // The contacts, then those of them whose rolling or sliding spring yields, with the
+        // pointer corrections (batches of slipping contacts only: the corrections cost each
+        // lane four passes).
+        const int ns = run_batches<Rolling, Sliding, Twisting, Viscous, false>(
+            law, ctx, bc, idx.data(), nq, in, bo, sums, scratch, o.data(), k_begin, slipping.data());
+        run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), ns, in, bo,
+                                                               sums, scratch, o.data(), k_begin, nullptr);
+      }
+      // The block's forces onto its own particles; pairs not in contact contribute nothing.
       for (size_t k = k_begin; k < k_end; ++k) {
-        if (bonded[k]) idx[size_t(nq++)] = uint32_t(k);
-        else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+        if (!bonded[k]) continue;
+        const uint32_t i = first[k], j = second[k];
+        const PairOut& ok = o[k - k_begin];
+        const bool own_i = !parallel || owner[i] == part, own_j = !parallel || owner[j] == part;
+        if (own_i) {
+          p.force[i] += ok.f;
+          if constexpr (kRot) p.torque[i] += ok.ti;
+        }
+        if (own_j) {
+          p.force[j] -= ok.f;
+          if constexpr (kRot) p.torque[j] += ok.tj;
+        }
+        if (!(own_i && own_j)) law.out_[k] = ok;  // for a shared particle's gather
       }
-      // The contacts, then those of them whose rolling or sliding spring yields, with the
-      // pointer corrections (batches of slipping contacts only: the corrections cost each
-      // lane four passes).
-      const int ns = run_batches<Rolling, Sliding, Twisting, Viscous, false>(
-          law, ctx, bc, idx.data(), nq, in, bo, sums, scratch, o.data(), k_begin, slipping.data());
-      run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), ns, in, bo,
-                                                             sums, scratch, o.data(), k_begin, nullptr);
+      law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
     }
-    // The block's forces onto its own particles; pairs not in contact contribute nothing.
-    for (size_t k = k_begin; k < k_end; ++k) {
-      if (!bonded[k]) continue;
-      const uint32_t i = first[k], j = second[k];
-      const PairOut& ok = o[k - k_begin];
-      const bool own_i = !parallel || owner[i] == part, own_j = !parallel || owner[j] == part;
-      if (own_i) {
-        p.force[i] += ok.f;
-        if constexpr (kRot) p.torque[i] += ok.ti;
-      }
-      if (own_j) {
-        p.force[j] -= ok.f;
-        if constexpr (kRot) p.torque[j] += ok.tj;
-      }
-      if (!(own_i && own_j)) law.out_[k] = ok;  // for a shared particle's gather
-    }
-    law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
-  }
   }
 
   if (parallel) {
@@ -520,9 +520,9 @@ const Registrar reg{EnginePlugin{
      real("jkr_tolerance", "1", 1e-12, 1e-16, 1e-3,
           "relative tolerance of the Newton solve for the contact radius a(delta)"),
      flag("vector_path", true,
-          "monodisperse scenes: evaluate the common case (bonded, no spring yielding) "
-          "vectorised; false: every contact by the general scalar code (same result to "
-          "round-off, slower)")},
+          "monodisperse scenes: evaluate bonded contacts vectorised (those whose rolling or "
+          "sliding spring yields in a second vector pass with the pointer corrections); "
+          "false: every contact by the general scalar code (same result to round-off, slower)")},
     [](const Params& p) { return std::make_unique<AdhesiveFriction>(p); }}};
 
 }  // namespace

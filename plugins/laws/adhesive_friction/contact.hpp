@@ -16,7 +16,8 @@ struct ContactState {
   Vec3 ni = Vec3::Zero(), nj = Vec3::Zero();      // contact pointers in the body frames of i, j
   Vec3 xi = Vec3::Zero(), zeta = Vec3::Zero();    // rolling / sliding displacement after correction
   Vec3 f = Vec3::Zero();                          // conservative force on i (JKR + sliding)
-  Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();      // torques on i and j (gathered from here)
+  // (f, ti, tj: the last evaluation's, for the work done in the step a contact breaks.)
+  Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();      // torques on i and j
   double sx = 0;      // sqrt(contact radius / a0): the Newton variable (warm start)
   double phi = 0;     // twisting angle (rad) after correction
   double fvis = 0;    // viscous normal force (N, repulsive > 0)
@@ -32,10 +33,9 @@ struct ContactState {
 };
 
 // What one pair contributes this evaluation: the total force on i (on j: minus it) and the
-// torques on i and j (zero for a pair not in contact). Gathered per particle in ascending pair
-// order (PairList CSR), so the sums are the same as a serial loop's, whatever the number of
-// threads. (A compact array of its own: the gather visits a particle's pairs in scattered
-// order, and reading the torques from the much larger ContactState missed the cache.)
+// torques on i and j (zero for a pair not in contact). Added to the particles in ascending pair
+// order, whatever the number of threads (adhesive_friction.cpp, kernel), so the sums are those
+// of a serial loop.
 struct PairOut {
   Vec3 f, ti, tj;
   void clear() { f.setZero(), ti.setZero(), tj.setZero(); }
