@@ -261,8 +261,10 @@ class LinkedCells final : public Engine {
     sim.scene.pairs.rebuild_from(pairs, n);
     generation_ = sim.scene.pairs.generation();
     ref_ = p.pos;
-    ++builds_;
+    // Renumber after the first build (a scene read from a file or built by aggregation comes
+    // in no spatial order), then every sort_every builds.
     if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;
+    ++builds_;
   }
 
   // Sorts order_ by key_, starting from the previous order: insertion sort while the

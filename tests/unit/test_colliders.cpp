@@ -3,6 +3,8 @@
 // while particles move (Verlet skin: no rebuild until someone moved more than skin/2).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 #include <set>
@@ -163,4 +165,44 @@ TEST_CASE("linked-cell Verlet list stays complete while particles move", "[colli
   }
   CHECK(rebuilds >= 2);
   CHECK(rebuilds <= 3);
+}
+
+TEST_CASE("sort_every renumbers the particles into cell order from the first build on",
+          "[collider]") {
+  // Random order in space, like a scene read from a file or grown by aggregation: the pairs'
+  // particles are far apart in memory until the collider renumbers them.
+  const size_t n = 10000;
+  const Particles parts = random_spheres(n, 0.2, 5);
+  auto mean_index_gap = [](const Simulation& sim) {
+    const std::vector<P> v = listed(sim);
+    double s = 0;
+    for (auto [i, j] : v) s += double(j - i);
+    return s / double(v.size());
+  };
+  auto sorted_positions = [](const Particles& p) {
+    std::vector<std::array<double, 4>> v;
+    for (size_t i = 0; i < p.size(); ++i) v.push_back({p.pos[i].x(), p.pos[i].y(), p.pos[i].z(), p.radius[i]});
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  for (const double sort_every : {0.0, 100.0}) {
+    INFO("sort_every = " << sort_every);
+    Simulation sim;
+    sim.scene.particles = parts;
+    sim.scene.dt = 1e-12;
+    sim.add(Registry::instance().make_engine("collider.linked_cells", {{"skin", 0.1}, {"sort_every", sort_every}}));
+    sim.step();  // the first build (setup), then the renumbering at the start of the step
+    const double gap = mean_index_gap(sim);
+    if (sort_every == 0) {
+      CHECK(gap > double(n) / 5);  // random order: about n / 3
+    } else {
+      CHECK(gap < double(n) / 20);  // neighbours in space are neighbours in memory
+      // The same particles, renumbered, and the list still exactly the brute force's.
+      CHECK(sorted_positions(sim.scene.particles) == sorted_positions(parts));
+      Simulation bf = make_sim(sim.scene.particles, "collider.brute_force",
+                               0.1 * *std::max_element(parts.radius.begin(), parts.radius.end()), 0.0);
+      collider(bf).step(bf);
+      CHECK(listed(sim) == listed(bf));
+    }
+  }
 }
