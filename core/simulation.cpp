@@ -77,7 +77,7 @@ void Simulation::clear_forces() {
   const long n = long(p.size());
   // Split like the engines' static particle loops, so that each thread clears the forces it
   // will accumulate (no cache lines moved between cores); a serial fill below that size.
-#pragma omp parallel for schedule(static) if (n > 4096)
+#pragma omp parallel for schedule(static) if (n > 1024)
   for (long i = 0; i < n; ++i) {
     p.force[size_t(i)].setZero();
     p.torque[size_t(i)].setZero();

@@ -36,7 +36,7 @@ namespace {
 constexpr int kBits = 21;  // bits per axis in a packed cell key
 constexpr int64_t kMaxCell = (int64_t(1) << kBits) - 2;
 // Below this many particles a parallel loop costs more in thread wake-ups than it saves.
-constexpr long kParallelMin = 4096;
+constexpr long kParallelMin = 1024;
 // Candidates tested at once, without branches, in the pair search.
 constexpr uint32_t kWindow = 4;
 

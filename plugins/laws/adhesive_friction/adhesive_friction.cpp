@@ -35,7 +35,7 @@ using namespace adhesive;
 constexpr size_t kBlock = 512;
 // Below this many pairs (particles) a parallel loop costs more in thread wake-ups than it saves.
 constexpr size_t kParallelPairs = 1024;
-constexpr long kParallelMin = 4096;
+constexpr long kParallelMin = 1024;
 
 class AdhesiveFriction;
 using KernelFn = void (*)(AdhesiveFriction&, Simulation&);
