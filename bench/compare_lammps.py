@@ -115,8 +115,10 @@ def main(argv=None):
     ap.add_argument("--n", type=int, nargs="+", default=[1000, 5000, 25000, 50000],
                     help="grains per aggregate (the issue: 2 x 10^3 to 2 x 5 x 10^4 grains)")
     ap.add_argument("--steps", type=int, default=2000, help="steps per timed run (at most; see --work)")
-    ap.add_argument("--work", type=float, default=2e7,
-                    help="cap on particle-steps per timed run: steps = min(steps, work / N_total)")
+    ap.add_argument("--work", type=float, default=1e8,
+                    help="cap on particle-steps per timed run: steps = min(steps, work / N_total) "
+                         "(1e8: 1000 steps at 2 x 5 x 10^4 grains, enough that the first list "
+                         "builds and first-touch page faults are a small part of either code's time)")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--warmup", type=int, default=0, help="agglo steps before timing (0: time from step 0 like LAMMPS)")
