@@ -38,7 +38,7 @@ void PairList::rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, s
     if (bonded[o]) keep(first[o], second[o], int64_t(o), 1);
   pairs.clear();
   first.swap(new_first_), second.swap(new_second_), bonded.swap(bonded_scratch_);
-  for (auto& [name, s] : states_) s->remap(from_, nullptr);
+  for (auto& [name, s] : states_) s->remap_ascending(from_);  // the merge keeps the old order
   invalidate_index(n_particles);
 }
 

@@ -52,6 +52,9 @@ class PairStateBase {
   // New index k takes old index from[k]; from[k] < 0 means a new pair (default state).
   // flipped[k] != 0 (if given) means the pair's two particles swapped roles (first <-> second).
   virtual void remap(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped) = 0;
+  // The same for a `from` whose entries >= 0 increase strictly (a rebuild: pairs kept in
+  // their order, some dropped, some new), done in place.
+  virtual void remap_ascending(const std::vector<int64_t>& from) = 0;
   virtual const std::type_info& type() const = 0;
   // Checkpoints: "bytes", "boost" or "" (cannot be saved); element size; the array as bytes,
   // and back (load() throws agglo::Error if the bytes do not fit).
@@ -68,7 +71,9 @@ class PairState final : public PairStateBase {
   std::vector<T> data;
   // A state type with a flip() member is told when its pair's particles swap roles.
   void remap(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped) override {
-    // Into the spare array of the last remap (no allocation, no fresh pages once sizes settle).
+    // Into the spare array of the last remap (no allocation, no fresh pages once sizes settle:
+    // it is reserved with room for the table to grow).
+    if (spare_.capacity() < from.size()) spare_.reserve(from.size() + from.size() / 8);
     spare_.resize(from.size());
     const long m = long(from.size());
     // In parallel for large tables (a pure copy: the same result on any number of threads).
@@ -83,6 +88,26 @@ class PairState final : public PairStateBase {
         if (flipped && (*flipped)[size_t(k)]) spare_[size_t(k)].flip();
     }
     data.swap(spare_);
+  }
+  void remap_ascending(const std::vector<int64_t>& from) override {
+    // In place, so a rebuild moves each state once within one array (no second array to
+    // write, which costs a read of every line first). Two passes, so that no state is
+    // overwritten before it is read: those moving toward the front (from[k] > k) in ascending
+    // order, then those moving toward the back and the new ones in descending order. A state
+    // with from[k] == k stays where it is.
+    const long m = long(from.size());
+    long last = m - 1;  // the largest source is the last one
+    while (last >= 0 && from[size_t(last)] < 0) --last;
+    const size_t need = std::max(size_t(m), last >= 0 ? size_t(from[size_t(last)]) + 1 : 0);
+    if (need > data.size()) data.resize(need);
+    for (long k = 0; k < m; ++k)
+      if (from[size_t(k)] > k) data[size_t(k)] = std::move(data[size_t(from[size_t(k)])]);
+    for (long k = m - 1; k >= 0; --k) {
+      const int64_t f = from[size_t(k)];
+      if (f < 0) data[size_t(k)] = T{};
+      else if (f < k) data[size_t(k)] = std::move(data[size_t(f)]);
+    }
+    data.resize(size_t(m));
   }
   const std::type_info& type() const override { return typeid(T); }
 

@@ -20,6 +20,7 @@
 // sort_every builds, so that the pairs' particles are close in memory (Particles::permute +
 // PairList::renumber, at the start of a step, before any other engine looks at the step).
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -267,12 +268,14 @@ class LinkedCells final : public Engine {
     ++builds_;
   }
 
-  // Sorts order_ by key_, starting from the previous order: insertion sort while the
-  // particles moved little (O(N) then), a full sort if that gets expensive.
+  // Sorts order_ by key_, stably from the previous order (particles of one cell keep their
+  // order): an insertion sort while particles moved little (O(N) then); past a budget of moves
+  // (a translating aggregate: a particle that crosses a slab of cells jumps a whole slab in
+  // this order) an LSD radix sort.
   void sort_order() {
     const size_t n = order_.size();
     size_t work = 0;
-    const size_t budget = 16 * n + 1024;
+    const size_t budget = n / 2 + 1024;
     for (size_t k = 1; k < n && work <= budget; ++k) {
       const uint32_t v = order_[k];
       const uint64_t kv = key_[v];
@@ -280,10 +283,38 @@ class LinkedCells final : public Engine {
       while (q > 0 && key_[order_[q - 1]] > kv) order_[q] = order_[q - 1], --q, ++work;
       order_[q] = v;
     }
-    if (work > budget)
-      std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
-        return key_[a] < key_[b] || (key_[a] == key_[b] && a < b);
-      });
+    if (work > budget) radix_sort_order();
+  }
+
+  // The cell coordinates packed densely (as many bits per axis as the largest one needs:
+  // about 24 in all for 10^5 grains), then 12 bits per counting pass, each stable.
+  void radix_sort_order() {
+    constexpr int kDigit = 12;
+    const size_t n = order_.size();
+    const uint64_t mask = (uint64_t(1) << kBits) - 1;
+    uint64_t mx = 0, my = 0, mz = 0;
+    for (const uint64_t k : key_)
+      mx = std::max(mx, k >> (2 * kBits)), my = std::max(my, (k >> kBits) & mask), mz = std::max(mz, k & mask);
+    const int by = std::bit_width(my), bz = std::bit_width(mz);
+    const int bits = std::bit_width(mx) + by + bz;
+    dense_.resize(n), dense_tmp_.resize(n), order_tmp_.resize(n);
+    for (size_t k = 0; k < n; ++k) {
+      const uint64_t key = key_[order_[k]];
+      dense_[k] = ((key >> (2 * kBits)) << (by + bz)) | (((key >> kBits) & mask) << bz) | (key & mask);
+    }
+    std::vector<uint32_t> count(size_t(1) << kDigit);
+    for (int shift = 0; shift < bits; shift += kDigit) {
+      std::fill(count.begin(), count.end(), 0u);
+      const uint64_t digit = (uint64_t(1) << kDigit) - 1;
+      for (size_t k = 0; k < n; ++k) ++count[(dense_[k] >> shift) & digit];
+      uint32_t sum = 0;
+      for (auto& c : count) sum += c, c = sum - c;  // exclusive prefix sums: each digit's start
+      for (size_t k = 0; k < n; ++k) {
+        const uint32_t to = count[(dense_[k] >> shift) & digit]++;
+        dense_tmp_[to] = dense_[k], order_tmp_[to] = order_[k];
+      }
+      dense_.swap(dense_tmp_), order_.swap(order_tmp_);
+    }
   }
 
   // Renumbers the particles into the cell order of the last build (new k = old order_[k]).
@@ -315,6 +346,8 @@ class LinkedCells final : public Engine {
   // Scratch kept between builds (no allocation once sizes settle).
   std::vector<uint64_t> key_, cell_key_, col_key_;
   std::vector<uint32_t> order_, cell_start_, col_cell_, col_nbr_;
+  std::vector<uint64_t> dense_, dense_tmp_;  // radix sort scratch
+  std::vector<uint32_t> order_tmp_;
   std::vector<size_t> count_;
   std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
   std::vector<PairVec> found_;

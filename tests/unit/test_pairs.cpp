@@ -171,3 +171,36 @@ TEST_CASE("CSR incident lists on a random table", "[pairs]") {
   CHECK(pl.size() == 0);
   CHECK(pl.state<Plain>("x").empty());
 }
+
+TEST_CASE("in-place remap of a rebuild equals the copying remap", "[pairs]") {
+  // Random rebuild patterns: old states kept in order, some dropped, new ones inserted, the
+  // table shrinking or growing; runs of drops and inserts as long as 40 (states shifted far
+  // both ways in one remap).
+  std::mt19937_64 rng(11);
+  for (int trial = 0; trial < 200; ++trial) {
+    const size_t old = rng() % 300;
+    std::vector<int64_t> from;
+    for (size_t o = 0; o < old;) {
+      const int run = 1 + int(rng() % (trial % 2 ? 40 : 4));
+      switch (rng() % 3) {
+        case 0: for (int q = 0; q < run && o < old; ++q) from.push_back(int64_t(o++)); break;  // kept
+        case 1: o += size_t(run); break;                                                        // dropped
+        default: for (int q = 0; q < run; ++q) from.push_back(-1);                             // new
+      }
+    }
+    INFO("trial " << trial << ": " << old << " -> " << from.size() << " states");
+    PairState<Tagged> copy, in_place;
+    for (size_t o = 0; o < old; ++o) {
+      Tagged t;
+      t.tag = int(o);
+      copy.data.push_back(t), in_place.data.push_back(t);
+    }
+    copy.remap(from, nullptr);
+    in_place.remap_ascending(from);
+    REQUIRE(in_place.data.size() == from.size());
+    for (size_t k = 0; k < from.size(); ++k) {
+      REQUIRE(copy.data[k].tag == (from[k] < 0 ? -1 : int(from[k])));
+      REQUIRE(in_place.data[k].tag == copy.data[k].tag);
+    }
+  }
+}
