@@ -69,38 +69,38 @@ size_t PairList::bonded_count() const {
 }
 
 void PairList::renumber(const std::vector<uint32_t>& order, size_t n) {
-  std::vector<uint32_t> new_index(order.size());
-  for (size_t k = 0; k < order.size(); ++k) new_index[order[k]] = uint32_t(k);
+  // (All scratch is kept between calls: a run that renumbers often touches no fresh pages.)
+  new_index_.resize(order.size());
+  for (size_t k = 0; k < order.size(); ++k) new_index_[order[k]] = uint32_t(k);
   const size_t m = size();
-  std::vector<std::pair<uint32_t, uint32_t>> renamed(m);
-  std::vector<uint8_t> swapped_old(m);
-  std::vector<uint32_t> start(n + 1, 0);
+  renamed_.resize(m), swapped_.resize(m);
+  start_.assign(n + 1, 0);
   for (size_t k = 0; k < m; ++k) {
-    const uint32_t a = new_index[first[k]], b = new_index[second[k]];
-    swapped_old[k] = a > b;
-    renamed[k] = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
-    ++start[renamed[k].first + 1];
+    const uint32_t a = new_index_[first[k]], b = new_index_[second[k]];
+    swapped_[k] = a > b;
+    renamed_[k] = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
+    ++start_[renamed_[k].first + 1];
   }
   // The new order of the pairs: counting sort by first, then insertion sort of each (short)
   // run by second; O(M) where a comparison sort was most of a renumbering.
-  for (size_t i = 0; i < n; ++i) start[i + 1] += start[i];
-  std::vector<size_t> idx(m);
-  for (size_t k = 0; k < m; ++k) idx[start[renamed[k].first]++] = k;
-  for (size_t i = 0, b = 0; i < n; b = start[i], ++i)  // start[i] is now the end of run i
-    for (size_t k = b + 1; k < start[i]; ++k)
-      for (size_t q = k; q > b && renamed[idx[q]].second < renamed[idx[q - 1]].second; --q)
-        std::swap(idx[q], idx[q - 1]);
-  std::vector<int64_t> from(m);
-  std::vector<uint8_t> new_bonded(m), flipped(m);
+  for (size_t i = 0; i < n; ++i) start_[i + 1] += start_[i];
+  order_.resize(m);
+  for (size_t k = 0; k < m; ++k) order_[start_[renamed_[k].first]++] = uint32_t(k);
+  for (size_t i = 0, b = 0; i < n; b = start_[i], ++i)  // start_[i] is now the end of run i
+    for (size_t k = b + 1; k < start_[i]; ++k)
+      for (size_t q = k; q > b && renamed_[order_[q]].second < renamed_[order_[q - 1]].second; --q)
+        std::swap(order_[q], order_[q - 1]);
+  from_.resize(m), bonded_scratch_.resize(m), flipped_.resize(m);
   for (size_t k = 0; k < m; ++k) {
-    from[k] = int64_t(idx[k]);
-    first[k] = renamed[idx[k]].first;
-    second[k] = renamed[idx[k]].second;
-    new_bonded[k] = bonded[idx[k]];
-    flipped[k] = swapped_old[idx[k]];
+    const uint32_t o = order_[k];
+    from_[k] = int64_t(o);
+    first[k] = renamed_[o].first;
+    second[k] = renamed_[o].second;
+    bonded_scratch_[k] = bonded[o];
+    flipped_[k] = swapped_[o];
   }
-  bonded.swap(new_bonded);
-  for (auto& [name, s] : states_) s->remap(from, &flipped);
+  bonded.swap(bonded_scratch_);
+  for (auto& [name, s] : states_) s->remap(from_, &flipped_);
   invalidate_index(n);
 }
 

@@ -199,10 +199,11 @@ class PairList {
   mutable std::vector<uint32_t> offsets_, incident_, fill_;
   mutable bool index_valid_ = false;
   size_t index_particles_ = 0;
-  // Scratch of rebuild(), kept so that a rebuild does not allocate.
+  // Scratch of rebuild() and renumber(), kept so that they do not allocate.
   std::vector<int64_t> from_;
-  std::vector<uint8_t> bonded_scratch_;
-  std::vector<uint32_t> new_first_, new_second_;
+  std::vector<uint8_t> bonded_scratch_, swapped_, flipped_;
+  std::vector<uint32_t> new_first_, new_second_, new_index_, start_, order_;
+  std::vector<std::pair<uint32_t, uint32_t>> renamed_;
   uint64_t generation_ = 0;
 };
 

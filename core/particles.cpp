@@ -39,18 +39,28 @@ void Particles::append(const Particles& o) {
 }
 
 namespace {
-template <class V>
-void apply(V& v, const std::vector<uint32_t>& order) {
-  V out(v.size());
-  for (size_t k = 0; k < order.size(); ++k) out[k] = v[order[k]];
-  v.swap(out);
+// v in the new order, gathered into `buf`, which then holds v's old array (the next field of
+// the same type reuses it). In parallel for large scenes (a pure copy).
+template <class T>
+void apply(std::vector<T>& v, const std::vector<uint32_t>& order, std::vector<T>& buf) {
+  const long n = long(order.size());
+  buf.resize(size_t(n));
+#pragma omp parallel for schedule(static) if (n > 16384)
+  for (long k = 0; k < n; ++k) buf[size_t(k)] = v[order[size_t(k)]];
+  v.swap(buf);
 }
 }  // namespace
 
 void Particles::permute(const std::vector<uint32_t>& order) {
-  apply(pos, order), apply(vel, order), apply(angvel, order), apply(force, order);
-  apply(torque, order), apply(orient, order), apply(radius, order), apply(mass, order);
-  apply(inertia, order), apply(material, order), apply(group, order);
+  PermuteScratch scratch;
+  permute(order, scratch);
+}
+
+void Particles::permute(const std::vector<uint32_t>& order, PermuteScratch& s) {
+  for (auto* v : {&pos, &vel, &angvel, &force, &torque}) apply(*v, order, s.vec3);
+  apply(orient, order, s.quat);
+  for (auto* v : {&radius, &mass, &inertia}) apply(*v, order, s.real);
+  for (auto* v : {&material, &group}) apply(*v, order, s.int32);
 }
 
 void Particles::clear() { *this = Particles{}; }

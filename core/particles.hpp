@@ -24,8 +24,17 @@ struct Particles {
   size_t add_sphere(const Vec3& x, double r, double density, int32_t group_id = 0,
                     int32_t material_id = 0);
   void append(const Particles& other);
+  // Buffers for permute(), kept by a caller that renumbers often, so that a renumbering
+  // reuses memory instead of touching fresh pages (one array per element type).
+  struct PermuteScratch {
+    std::vector<Vec3> vec3;
+    std::vector<Quat> quat;
+    std::vector<double> real;
+    std::vector<int32_t> int32;
+  };
   // Reorders every field: new index k holds old particle order[k].
   void permute(const std::vector<uint32_t>& order);
+  void permute(const std::vector<uint32_t>& order, PermuteScratch& scratch);
   // Removes every particle.
   void clear();
   double total_mass() const;

@@ -322,7 +322,7 @@ class LinkedCells final : public Engine {
     sort_pending_ = false;
     auto& p = sim.scene.particles;
     if (order_.size() != p.size()) return;
-    p.permute(order_);
+    p.permute(order_, permute_scratch_);
     sim.scene.pairs.renumber(order_, p.size());
     std::vector<Vec3> r(ref_.size());
     for (size_t k = 0; k < order_.size(); ++k) r[k] = ref_[order_[k]];
@@ -348,6 +348,7 @@ class LinkedCells final : public Engine {
   std::vector<uint32_t> order_, cell_start_, col_cell_, col_nbr_;
   std::vector<uint64_t> dense_, dense_tmp_;  // radix sort scratch
   std::vector<uint32_t> order_tmp_;
+  Particles::PermuteScratch permute_scratch_;  // renumbering reuses its buffers
   std::vector<size_t> count_;
   std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
   std::vector<PairVec> found_;
