@@ -11,7 +11,8 @@ runs, in turn and on that same particle file with the same material, dt and step
     recorders) with OMP_NUM_THREADS = 1 and 2.
 
 Each timing is the minimum over --repeat runs (the machine is shared: noise only adds time);
-the two codes take turns, one run each per round, so that a slow spell hits both.
+the two codes and the thread counts take turns, one run each per round, so that a slow spell
+hits all of them.
 Prints wall seconds per particle-step, the ratios, and writes a JSON and a markdown table.
 
   /usr/bin/python3 bench/compare_lammps.py [--n 1000 5000 25000 50000] [--steps 2000]
@@ -146,15 +147,17 @@ def main(argv=None):
         ntot = 2 * n
         steps = max(100, min(args.steps, int(args.work / ntot)))
         res = {"n_per_aggregate": n, "n_particles": ntot, "steps": steps, "agglo": {}, "lammps": {}}
-        for t in args.threads:
-            # The two codes take turns, one run each per round, so that a slow spell of this
-            # shared machine hits both; each keeps its fastest run (noise only adds time).
-            for k in range(args.repeat):
+        # The two codes and the thread counts take turns, one run each per round, so that a
+        # slow spell of this shared machine hits all of them (the ratios and the speed-ups
+        # are then comparable); each keeps its fastest run (noise only adds time).
+        for k in range(args.repeat):
+            for t in args.threads:
                 if not args.no_lammps:
                     r = lammps_timing(args, file, steps, t, os.path.join(args.out, "lammps_%d_%d.json" % (n, t)))
                     keep_fastest(res["lammps"], t, r)
                 r = agglo_timing(args, file, steps, t, os.path.join(args.out, "agglo_%d_%d.json" % (n, t)))
                 keep_fastest(res["agglo"], t, r)
+        for t in args.threads:
             for code in ("lammps", "agglo"):
                 if t in res[code]:
                     r = res[code][t]
