@@ -18,6 +18,7 @@
 #include <utility>
 
 #include "core/error.hpp"
+#include "core/part_balance.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
 #include "plugins/laws/adhesive_friction/batch.hpp"
@@ -183,22 +184,20 @@ class AdhesiveFriction final : public Engine {
   std::vector<uint32_t> shared_;
   std::vector<PairOut> out_;
   uint64_t owner_generation_ = 0;
-  int owner_parts_ = 0;
   size_t owner_n_ = 0;
-  // Which part owns each particle when the nb blocks of pairs are split into `parts` ranges.
-  void assign_owners(const PairList& pairs, size_t n, int parts, size_t nb) {
-    if (pairs.generation() == owner_generation_ && parts == owner_parts_ && n == owner_n_) return;
-    owner_generation_ = pairs.generation(), owner_parts_ = parts, owner_n_ = n;
+  std::vector<size_t> owner_cuts_;
+  // The parts' ranges of pair blocks, moved to equal times as the run goes.
+  PartBalance balance_;
+  // Which part owns each particle when part p takes the pair blocks [cuts[p], cuts[p + 1]).
+  void assign_owners(const PairList& pairs, size_t n, const std::vector<size_t>& cuts) {
+    if (pairs.generation() == owner_generation_ && n == owner_n_ && cuts == owner_cuts_) return;
+    owner_generation_ = pairs.generation(), owner_n_ = n, owner_cuts_ = cuts;
     const auto& off = pairs.offsets();
     const auto& inc = pairs.incident();
     if (off.size() != n + 1)
       throw Error("pair index out of date (no collider before the law?)", kKey);
     auto part_of = [&](uint32_t k) {  // the part whose block range holds pair k
-      const size_t b = k / kBlock;
-      int t = int(b * size_t(parts) / nb);
-      while (t + 1 < parts && nb * size_t(t + 1) / size_t(parts) <= b) ++t;
-      while (t > 0 && nb * size_t(t) / size_t(parts) > b) --t;
-      return t;
+      return int(std::upper_bound(cuts.begin() + 1, cuts.end(), size_t(k / kBlock)) - cuts.begin()) - 1;
     };
     owner_.assign(n, 0);
     shared_.clear();
@@ -398,10 +397,13 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   // whose pairs all lie in one part is that part's own: it adds their forces as it goes, in
   // ascending pair order. The few particles near a boundary between parts (shared) gather
   // theirs afterwards from the pairs' outputs, in the same ascending order. So the sums are
-  // those of a serial loop, whatever the number of threads.
+  // those of a serial loop, whatever the number of threads and wherever the ranges are cut
+  // (they follow the parts' measured times: core/part_balance.hpp).
   const bool parallel = m > kParallelPairs && omp_get_max_threads() > 1;
   const int parts = parallel ? std::min(omp_get_max_threads(), 64) : 1;  // (owner_ is int8_t)
-  if (parallel) law.assign_owners(pairs, p.size(), parts, nb);
+  const std::vector<size_t> whole{0, nb};
+  const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(nb, parts) : whole;
+  if (parallel) law.assign_owners(pairs, p.size(), cuts);
   const uint8_t* const bonded = pairs.bonded.data();
   const uint32_t* const first = pairs.first.data();
   const uint32_t* const second = pairs.second.data();
@@ -409,7 +411,8 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
 
 #pragma omp parallel for schedule(static, 1) if (parallel)
   for (int part = 0; part < parts; ++part) {
-    const long b_begin = long(nb) * part / parts, b_end = long(nb) * (part + 1) / parts;
+    const double started = parallel ? omp_get_wtime() : 0.0;
+    const long b_begin = long(cuts[size_t(part)]), b_end = long(cuts[size_t(part) + 1]);
     for (long b = b_begin; b < b_end; ++b) {
       BlockSums sums;
       PairConst scratch;  // polydisperse scenes: this pair's constants
@@ -455,7 +458,9 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
       }
       law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
     }
+    if (parallel) law.balance_.record(part, omp_get_wtime() - started);
   }
+  if (parallel) law.balance_.rebalance();
 
   if (parallel) {
     // The shared particles gather their pairs' outputs in ascending order.

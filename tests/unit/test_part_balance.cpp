@@ -1,0 +1,66 @@
+// PartBalance: the cuts stay a valid split of the blocks, and move to where the parts' times
+// are equal when the work per block (or a core's speed) differs.
+#include <catch2/catch.hpp>
+
+#include "core/part_balance.hpp"
+
+using agglo::PartBalance;
+
+namespace {
+// Each part's time for the current cuts when block b costs cost(b).
+template <class F>
+void evaluate(PartBalance& pb, const std::vector<size_t>& cuts, F cost) {
+  for (size_t p = 0; p + 1 < cuts.size(); ++p) {
+    double t = 0;
+    for (size_t b = cuts[p]; b < cuts[p + 1]; ++b) t += cost(b);
+    pb.record(int(p), t);
+  }
+  pb.rebalance();
+}
+
+void check_valid(const std::vector<size_t>& cuts, size_t nb, int parts) {
+  REQUIRE(cuts.size() == size_t(parts) + 1);
+  CHECK(cuts.front() == 0);
+  CHECK(cuts.back() == nb);
+  for (int p = 0; p < parts; ++p) CHECK(cuts[size_t(p) + 1] > cuts[size_t(p)]);  // >= 1 block each
+}
+}  // namespace
+
+TEST_CASE("part balance starts even and stays even for uniform work", "[balance]") {
+  PartBalance pb;
+  for (int k = 0; k < 100; ++k) evaluate(pb, pb.cuts(40, 2), [](size_t) { return 1.0; });
+  const auto& c = pb.cuts(40, 2);
+  check_valid(c, 40, 2);
+  CHECK(c[1] == 20);
+}
+
+TEST_CASE("part balance moves the cuts to equal times", "[balance]") {
+  const int parts = GENERATE(2, 3, 4);
+  const size_t nb = 200;
+  INFO(parts << " parts");
+  // The first quarter of the blocks costs 4 times the rest (contacts slipping there).
+  auto cost = [&](size_t b) { return b < nb / 4 ? 4.0 : 1.0; };
+  PartBalance pb;
+  for (int k = 0; k < 40 * PartBalance::kEvery; ++k) evaluate(pb, pb.cuts(nb, parts), cost);
+  const auto& c = pb.cuts(nb, parts);
+  check_valid(c, nb, parts);
+  double lo = 1e300, hi = 0;
+  for (int p = 0; p < parts; ++p) {
+    double t = 0;
+    for (size_t b = c[size_t(p)]; b < c[size_t(p) + 1]; ++b) t += cost(b);
+    lo = std::min(lo, t), hi = std::max(hi, t);
+  }
+  // Equal to within two blocks of the costly kind (each cut is rounded to a block: 8 of the
+  // 350 units in all).
+  CHECK(hi - lo <= 8.0 + 1e-9);
+  // (Evenly cut, the first part would take 2.3x the others' time for 2 parts.)
+}
+
+TEST_CASE("part balance keeps every part a block when blocks are few", "[balance]") {
+  PartBalance pb;
+  // All the work in the last block: the cuts crowd toward it but each part keeps a block.
+  for (int k = 0; k < 20 * PartBalance::kEvery; ++k)
+    evaluate(pb, pb.cuts(3, 3), [](size_t b) { return b == 2 ? 100.0 : 0.0; });
+  check_valid(pb.cuts(3, 3), 3, 3);
+  check_valid(pb.cuts(5, 2), 5, 2);  // the table shrank: the same fractions, valid cuts
+}
