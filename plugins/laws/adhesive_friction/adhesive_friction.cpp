@@ -98,8 +98,13 @@ class AdhesiveFriction final : public Engine {
     const auto& p = sim.scene.particles;
     acc_.resize(p.size());
     const long n = long(p.size());
-#pragma omp parallel for schedule(static) if (n > kParallelMin)
-    for (long i = 0; i < n; ++i) acc_[i] = p.force[i] / p.mass[i];
+    // (Raw arrays, so that the divisions vectorise; the same quotients as Vec3 / double.)
+    const double* __restrict f = p.force.data()->data();
+    const double* __restrict m = p.mass.data();
+    double* __restrict a = acc_.data()->data();
+#pragma omp parallel for simd schedule(static) if (n > kParallelMin)
+    for (long i = 0; i < n; ++i)
+      a[3 * i] = f[3 * i] / m[i], a[3 * i + 1] = f[3 * i + 1] / m[i], a[3 * i + 2] = f[3 * i + 2] / m[i];
   }
 
   void step(Simulation& sim) override {
@@ -188,6 +193,7 @@ class AdhesiveFriction final : public Engine {
   std::vector<size_t> owner_cuts_;
   // The parts' ranges of pair blocks, moved to equal times as the run goes.
   PartBalance balance_;
+  std::vector<size_t> whole_;  // a serial evaluation's one range
   // Which part owns each particle when part p takes the pair blocks [cuts[p], cuts[p + 1]).
   void assign_owners(const PairList& pairs, size_t n, const std::vector<size_t>& cuts) {
     if (pairs.generation() == owner_generation_ && n == owner_n_ && cuts == owner_cuts_) return;
@@ -401,8 +407,8 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   // (they follow the parts' measured times: core/part_balance.hpp).
   const bool parallel = m > kParallelPairs && omp_get_max_threads() > 1;
   const int parts = parallel ? std::min(omp_get_max_threads(), 64) : 1;  // (owner_ is int8_t)
-  const std::vector<size_t> whole{0, nb};
-  const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(nb, parts) : whole;
+  law.whole_.assign({0, nb});
+  const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(nb, parts) : law.whole_;
   if (parallel) law.assign_owners(pairs, p.size(), cuts);
   const uint8_t* const bonded = pairs.bonded.data();
   const uint32_t* const first = pairs.first.data();
