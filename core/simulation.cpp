@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "core/progress.hpp"
 
 namespace agglo {
@@ -75,12 +76,17 @@ void Simulation::setup() {
 void Simulation::clear_forces() {
   auto& p = scene.particles;
   const long n = long(p.size());
-  // Split like the engines' static particle loops, so that each thread clears the forces it
-  // will accumulate (no cache lines moved between cores); a serial fill below that size.
-#pragma omp parallel for schedule(static) if (n > 1024)
-  for (long i = 0; i < n; ++i) {
+  auto clear = [&](long i) {
     p.force[size_t(i)].setZero();
     p.torque[size_t(i)].setZero();
+  };
+  // Split like the engines' static particle loops, so that each thread clears the forces it
+  // will accumulate (no cache lines moved between cores); a serial fill below that size.
+  if (worth_threads(n, 1024)) {
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < n; ++i) clear(i);
+  } else {
+    for (long i = 0; i < n; ++i) clear(i);
   }
 }
 

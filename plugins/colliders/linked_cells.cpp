@@ -28,6 +28,7 @@
 #include <omp.h>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
 
@@ -77,12 +78,17 @@ class LinkedCells final : public Engine {
     const long n = long(p.size());
     const double* x = p.pos.data()->data();
     const double* r = ref_.data()->data();
-    double worst = 0;
-#pragma omp parallel for schedule(static) reduction(max : worst) if (n > kParallelMin)
-    for (long i = 0; i < n; ++i) {
+    auto moved2 = [&](long i) {
       const double dx = x[3 * i] - r[3 * i], dy = x[3 * i + 1] - r[3 * i + 1],
                    dz = x[3 * i + 2] - r[3 * i + 2];
-      worst = std::max(worst, dx * dx + dy * dy + dz * dz);
+      return dx * dx + dy * dy + dz * dz;
+    };
+    double worst = 0;
+    if (worth_threads(n, kParallelMin)) {
+#pragma omp parallel for schedule(static) reduction(max : worst)
+      for (long i = 0; i < n; ++i) worst = std::max(worst, moved2(i));
+    } else {
+      for (long i = 0; i < n; ++i) worst = std::max(worst, moved2(i));
     }
     return worst > limit;
   }

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
 
@@ -88,13 +89,18 @@ class VelocityVerlet final : public Engine {
     const double dt = sim.scene.dt;
     const long n = long(p.size());
     if (n == 0) return;
+    auto piece = [&](long b, long e) {
+      return kick_drift_rotate(b, e, dt, p.pos[0].data(), p.vel[0].data(), p.angvel[0].data(),
+                               p.orient[0].coeffs().data(), p.force[0].data(), p.torque[0].data(),
+                               p.mass.data(), p.inertia.data());
+    };
     long large_turns = 0;
-#pragma omp parallel for schedule(static) reduction(+ : large_turns) if (n > kParallelMin)
-    for (long b = 0; b < n; b += kChunk)
-      large_turns += kick_drift_rotate(b, std::min(n, b + kChunk), dt, p.pos[0].data(),
-                                       p.vel[0].data(), p.angvel[0].data(),
-                                       p.orient[0].coeffs().data(), p.force[0].data(),
-                                       p.torque[0].data(), p.mass.data(), p.inertia.data());
+    if (worth_threads(n, kParallelMin)) {
+#pragma omp parallel for schedule(static) reduction(+ : large_turns)
+      for (long b = 0; b < n; b += kChunk) large_turns += piece(b, std::min(n, b + kChunk));
+    } else {
+      large_turns = piece(0, n);
+    }
     if (large_turns == 0) return;
     // The rare large turns, exactly.
     for (long i = 0; i < n; ++i) {
@@ -112,11 +118,15 @@ class VelocityVerlet final : public Engine {
     auto& p = sim.scene.particles;
     const double h = 0.5 * sim.scene.dt;
     const long n = long(p.size());
-    if (n > 0) {
-#pragma omp parallel for schedule(static) if (n > kParallelMin)
-      for (long b = 0; b < n; b += kChunk)
-        kick(b, std::min(n, b + kChunk), h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(),
-             p.torque[0].data(), p.mass.data(), p.inertia.data());
+    auto piece = [&](long b, long e) {
+      kick(b, e, h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(), p.torque[0].data(),
+           p.mass.data(), p.inertia.data());
+    };
+    if (worth_threads(n, kParallelMin)) {
+#pragma omp parallel for schedule(static)
+      for (long b = 0; b < n; b += kChunk) piece(b, std::min(n, b + kChunk));
+    } else if (n > 0) {
+      piece(0, n);
     }
     sim.scene.time += sim.scene.dt;
     ++sim.scene.step;

@@ -18,6 +18,7 @@
 #include <utility>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 #include "core/part_balance.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
@@ -102,9 +103,15 @@ class AdhesiveFriction final : public Engine {
     const double* __restrict f = p.force.data()->data();
     const double* __restrict m = p.mass.data();
     double* __restrict a = acc_.data()->data();
-#pragma omp parallel for simd schedule(static) if (n > kParallelMin)
-    for (long i = 0; i < n; ++i)
-      a[3 * i] = f[3 * i] / m[i], a[3 * i + 1] = f[3 * i + 1] / m[i], a[3 * i + 2] = f[3 * i + 2] / m[i];
+    if (worth_threads(n, kParallelMin)) {
+#pragma omp parallel for simd schedule(static)
+      for (long i = 0; i < n; ++i)
+        a[3 * i] = f[3 * i] / m[i], a[3 * i + 1] = f[3 * i + 1] / m[i], a[3 * i + 2] = f[3 * i + 2] / m[i];
+    } else {
+#pragma omp simd
+      for (long i = 0; i < n; ++i)
+        a[3 * i] = f[3 * i] / m[i], a[3 * i + 1] = f[3 * i + 1] / m[i], a[3 * i + 2] = f[3 * i + 2] / m[i];
+    }
   }
 
   void step(Simulation& sim) override {
@@ -405,7 +412,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   // theirs afterwards from the pairs' outputs, in the same ascending order. So the sums are
   // those of a serial loop, whatever the number of threads and wherever the ranges are cut
   // (they follow the parts' measured times: core/part_balance.hpp).
-  const bool parallel = m > kParallelPairs && omp_get_max_threads() > 1;
+  const bool parallel = worth_threads(long(m), long(kParallelPairs));
   const int parts = parallel ? std::min(omp_get_max_threads(), 64) : 1;  // (owner_ is int8_t)
   law.whole_.assign({0, nb});
   const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(nb, parts) : law.whole_;
@@ -415,8 +422,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const uint32_t* const second = pairs.second.data();
   const int8_t* const owner = law.owner_.data();
 
-#pragma omp parallel for schedule(static, 1) if (parallel)
-  for (int part = 0; part < parts; ++part) {
+  auto run_part = [&](int part) {
     const double started = parallel ? omp_get_wtime() : 0.0;
     const long b_begin = long(cuts[size_t(part)]), b_end = long(cuts[size_t(part) + 1]);
     for (long b = b_begin; b < b_end; ++b) {
@@ -465,8 +471,14 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
       law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
     }
     if (parallel) law.balance_.record(part, omp_get_wtime() - started);
+  };
+  if (parallel) {
+#pragma omp parallel for schedule(static, 1)
+    for (int part = 0; part < parts; ++part) run_part(part);
+    law.balance_.rebalance();
+  } else {
+    run_part(0);
   }
-  if (parallel) law.balance_.rebalance();
 
   if (parallel) {
     // The shared particles gather their pairs' outputs in ascending order.
