@@ -6,7 +6,8 @@
 //
 // A rebuild (docs/performance.md):
 //  1. every particle's cell key; the particle order sorted by key, starting from the previous
-//     build's order (particles move little between builds, so an insertion sort is O(N));
+//     build's order (particles move little between builds, so an insertion sort is O(N); a
+//     radix sort when many cross cells, as a translating aggregate's do);
 //  2. the occupied cells as (key, first particle) runs, and the particles' positions and radii
 //     copied in that order (contiguous reads in the pair search);
 //  3. the columns of cells (same x, y) and each column's 4 forward neighbour columns;
@@ -16,9 +17,10 @@
 //     once; columns are shared among threads;
 //  5. the pairs ordered by (first, second) with a counting sort, handed to PairList::rebuild
 //     already sorted (no O(M log M) sort there).
-// Optionally (sort_every > 0) the particles themselves are renumbered into cell order every
-// sort_every builds, so that the pairs' particles are close in memory (Particles::permute +
-// PairList::renumber, at the start of a step, before any other engine looks at the step).
+// Optionally (sort_every > 0) the particles themselves are renumbered into cell order after the
+// first build and then every sort_every builds, so that the pairs' particles are close in
+// memory (Particles::permute + PairList::renumber, at the start of a step, before any other
+// engine looks at the step).
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -365,13 +367,15 @@ const Registrar reg{EnginePlugin{
     "collider.linked_cells", EngineKind::Collider,
     "Linked cells with a Verlet skin: lists pairs whose surface gap is at most reach + skin "
     "and rebuilds only when a particle has moved more than skin/2 since the last build. "
-    "Optionally renumbers the particles into cell order every sort_every builds (memory "
-    "locality for large scenes; particle indices then change during the run).",
+    "Optionally renumbers the particles into cell order after the first build and every "
+    "sort_every builds (memory locality for large scenes; particle indices then change during "
+    "the run).",
     {real("skin", "1", 0.1, 0, 10,
           "Verlet skin in units of the largest particle radius (larger: fewer rebuilds, longer lists)"),
      integer("sort_every", 0, 0, 1e9,
-             "renumber particles into cell order every this many list builds (0: never); "
-             "needs the collider before the laws and the integrator in the engine list")},
+             "renumber particles into cell order after the first list build and every this many "
+             "builds (0: never); needs the collider before the laws and the integrator in the "
+             "engine list")},
     [](const Params& p) { return std::make_unique<LinkedCells>(p); }}};
 
 }  // namespace
