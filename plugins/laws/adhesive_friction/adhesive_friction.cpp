@@ -99,18 +99,11 @@ class AdhesiveFriction final : public Engine {
     const auto& p = sim.scene.particles;
     acc_.resize(p.size());
     const long n = long(p.size());
-    // (Raw arrays, so that the divisions vectorise; the same quotients as Vec3 / double.)
-    const double* __restrict f = p.force.data()->data();
-    const double* __restrict m = p.mass.data();
-    double* __restrict a = acc_.data()->data();
     if (worth_threads(n, kParallelMin)) {
-#pragma omp parallel for simd schedule(static)
-      for (long i = 0; i < n; ++i)
-        a[3 * i] = f[3 * i] / m[i], a[3 * i + 1] = f[3 * i + 1] / m[i], a[3 * i + 2] = f[3 * i + 2] / m[i];
+#pragma omp parallel for schedule(static)
+      for (long i = 0; i < n; ++i) acc_[size_t(i)] = p.force[size_t(i)] / p.mass[size_t(i)];
     } else {
-#pragma omp simd
-      for (long i = 0; i < n; ++i)
-        a[3 * i] = f[3 * i] / m[i], a[3 * i + 1] = f[3 * i + 1] / m[i], a[3 * i + 2] = f[3 * i + 2] / m[i];
+      for (long i = 0; i < n; ++i) acc_[size_t(i)] = p.force[size_t(i)] / p.mass[size_t(i)];
     }
   }
 
