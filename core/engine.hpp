@@ -6,6 +6,7 @@
 // Colliders and laws also run step() once inside Simulation::setup() to evaluate the initial
 // forces, so a law's step() must tolerate being called twice at the same scene time (history
 // that integrates over time uses the time elapsed since the law's previous evaluation).
+#include <cstdint>
 #include <string>
 
 #include "core/params.hpp"
@@ -32,6 +33,17 @@ class Engine {
   virtual void step(Simulation&) = 0;
   // At the end of every run (flush files, print a report).
   virtual void finish(Simulation&) {}
+
+  // Whether step() looks at the scene in the step that brings scene.step to `step`. Between
+  // two steps of a run that nothing looks at, an integrator may leave the end of its update
+  // for the start of the next step (one pass over the particles instead of two); settle()
+  // completes it. Recorders and generic engines look at every step unless they say otherwise.
+  virtual bool observes(uint64_t step) const {
+    return kind() == EngineKind::Recorder || kind() == EngineKind::Generic;
+  }
+  // Completes an update left pending, so that the scene is that of one instant again (called
+  // at the end of every run, also when it ends by an error).
+  virtual void settle(Simulation&) {}
 
   // Adds this engine's kinetic or stored energy to the ledger's state channels.
   virtual void measure_energy(const Simulation&, EnergyLedger&) const {}

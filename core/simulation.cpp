@@ -143,15 +143,34 @@ uint64_t Simulation::run(const RunOptions& o) {
     ~Inactive() { r.active = false; }
   } inactive{run_};
   uint64_t done = 0;
-  while (!stop_requested_ && (goal == 0 || done < goal)) {
-    step();
-    ++done;
-    bar.update(done, scene.time);
-    if (o.until && o.until(*this)) break;
+  try {
+    while (!stop_requested_ && (goal == 0 || done < goal)) {
+      // `until` looks at every step; the last step of the run is settled below anyway.
+      step_unobserved_ = !o.until && (goal == 0 || done + 1 < goal) && !observed(scene.step + 1);
+      step();
+      ++done;
+      bar.update(done, scene.time);
+      if (o.until && o.until(*this)) break;
+    }
+  } catch (...) {
+    settle();  // the state written by the error's checkpoint is that of one instant
+    throw;
   }
+  settle();
   bar.finish(done, scene.time);
   for (auto& e : engines_) e->finish(*this);
   return done;
+}
+
+bool Simulation::observed(uint64_t step) const {
+  for (const auto& e : engines_)
+    if (e->observes(step)) return true;
+  return false;
+}
+
+void Simulation::settle() {
+  step_unobserved_ = false;
+  for (auto& e : engines_) e->settle(*this);
 }
 
 void Simulation::measure_energy() {

@@ -62,6 +62,9 @@ class Simulation {
   uint64_t run(const RunOptions& o);
   // Stops a running run() after the current step (e.g. from a callback or a signal handler).
   void request_stop() { stop_requested_ = true; }
+  // True during a step of run() that another step follows and that no engine observes (see
+  // Engine::observes): an integrator may leave the end of its update pending.
+  bool step_unobserved() const { return step_unobserved_; }
 
   // The run in progress, or the last one (for checkpoints): whether it is still running, the
   // step it started at, and the absolute step at which it ends (0: by `until` or stop only).
@@ -83,12 +86,15 @@ class Simulation {
  private:
   void check_dt();
   void clear_forces();
+  bool observed(uint64_t step) const;
+  void settle();
   std::vector<std::unique_ptr<Engine>> engines_;
   std::vector<double> engine_seconds_;  // per engine, then one entry for clear_forces
   bool set_up_ = false;
   double checked_dt_ = 0;  // the dt last checked against the stability limit
   RunProgress run_;
   volatile bool stop_requested_ = false;
+  bool step_unobserved_ = false;
 };
 
 }  // namespace agglo

@@ -1,6 +1,9 @@
 // Velocity Verlet for translation and rotation of spheres (isotropic inertia).
 // begin_step: half kick with the forces of the previous evaluation, drift, rotate.
 // step:       closing half kick with the new forces, advance the clock, check for NaN.
+// Within a run, a step that nothing observes leaves its closing kick to the next begin_step,
+// which then makes both half kicks in the same pass over the particles (the same arithmetic,
+// in the same order, so the same bits); settle() makes a pending kick at the end of a run.
 #include <algorithm>
 #include <cmath>
 
@@ -17,9 +20,11 @@ constexpr long kParallelMin = 1024;
 // Particles per piece of a parallel loop.
 constexpr long kChunk = 256;
 
-// Particles [begin, end): half kick, drift, and the orientation update for turns of less than
-// 0.02 rad (larger ones are left unchanged and counted). Raw arrays (Vec3 and Quat are packed
-// doubles; Eigen stores a quaternion as x, y, z, w) and restrict so that it vectorises.
+// Particles [begin, end): half kick (two, the previous step's closing one first, if
+// ClosingKick), drift, and the orientation update for turns of less than 0.02 rad (larger ones
+// are left unchanged and counted). Raw arrays (Vec3 and Quat are packed doubles; Eigen stores a
+// quaternion as x, y, z, w) and restrict so that it vectorises.
+template <bool ClosingKick>
 long kick_drift_rotate(long begin, long end, double dt, double* __restrict x, double* __restrict v,
                        double* __restrict w, double* __restrict q, const double* __restrict f,
                        const double* __restrict t, const double* __restrict m,
@@ -30,8 +35,11 @@ long kick_drift_rotate(long begin, long end, double dt, double* __restrict x, do
   for (long i = begin; i < end; ++i) {
     const double km = h / m[i], ki = h / inertia[i];
     const long a = 3 * i, b = a + 1, c = a + 2;
-    const double vx = v[a] + km * f[a], vy = v[b] + km * f[b], vz = v[c] + km * f[c];
-    const double wx = w[a] + ki * t[a], wy = w[b] + ki * t[b], wz = w[c] + ki * t[c];
+    double vx = v[a], vy = v[b], vz = v[c], wx = w[a], wy = w[b], wz = w[c];
+    for (int kicks = ClosingKick ? 2 : 1; kicks > 0; --kicks) {
+      vx = vx + km * f[a], vy = vy + km * f[b], vz = vz + km * f[c];
+      wx = wx + ki * t[a], wy = wy + ki * t[b], wz = wz + ki * t[c];
+    }
     v[a] = vx, v[b] = vy, v[c] = vz;
     w[a] = wx, w[b] = wy, w[c] = wz;
     x[a] += dt * vx, x[b] += dt * vy, x[c] += dt * vz;
@@ -89,8 +97,11 @@ class VelocityVerlet final : public Engine {
     const double dt = sim.scene.dt;
     const long n = long(p.size());
     if (n == 0) return;
+    const bool closing = closing_kick_pending_;
+    closing_kick_pending_ = false;
     auto piece = [&](long b, long e) {
-      return kick_drift_rotate(b, e, dt, p.pos[0].data(), p.vel[0].data(), p.angvel[0].data(),
+      auto* const pass = closing ? kick_drift_rotate<true> : kick_drift_rotate<false>;
+      return pass(b, e, dt, p.pos[0].data(), p.vel[0].data(), p.angvel[0].data(),
                                p.orient[0].coeffs().data(), p.force[0].data(), p.torque[0].data(),
                                p.mass.data(), p.inertia.data());
     };
@@ -115,22 +126,17 @@ class VelocityVerlet final : public Engine {
   }
 
   void step(Simulation& sim) override {
-    auto& p = sim.scene.particles;
-    const double h = 0.5 * sim.scene.dt;
-    const long n = long(p.size());
-    auto piece = [&](long b, long e) {
-      kick(b, e, h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(), p.torque[0].data(),
-           p.mass.data(), p.inertia.data());
-    };
-    if (worth_threads(n, kParallelMin)) {
-#pragma omp parallel for schedule(static)
-      for (long b = 0; b < n; b += kChunk) piece(b, std::min(n, b + kChunk));
-    } else if (n > 0) {
-      piece(0, n);
-    }
+    if (sim.step_unobserved()) closing_kick_pending_ = true;
+    else closing_kick(sim);
     sim.scene.time += sim.scene.dt;
     ++sim.scene.step;
     if (check_every_ && sim.scene.step % check_every_ == 0) check_finite(sim);
+  }
+
+  void settle(Simulation& sim) override {
+    if (!closing_kick_pending_) return;
+    closing_kick_pending_ = false;
+    closing_kick(sim);
   }
 
   void measure_energy(const Simulation& sim, EnergyLedger& e) const override {
@@ -145,6 +151,23 @@ class VelocityVerlet final : public Engine {
   }
 
  private:
+  // The second half kick, with the forces just evaluated.
+  void closing_kick(Simulation& sim) {
+    auto& p = sim.scene.particles;
+    const double h = 0.5 * sim.scene.dt;
+    const long n = long(p.size());
+    auto piece = [&](long b, long e) {
+      kick(b, e, h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(), p.torque[0].data(),
+           p.mass.data(), p.inertia.data());
+    };
+    if (worth_threads(n, kParallelMin)) {
+#pragma omp parallel for schedule(static)
+      for (long b = 0; b < n; b += kChunk) piece(b, std::min(n, b + kChunk));
+    } else if (n > 0) {
+      piece(0, n);
+    }
+  }
+
   // A NaN or infinity, or a grain faster than max_speed (an exploding energy stays finite for
   // a long time), stops the run naming the step and the particle.
   void check_finite(const Simulation& sim) const {
@@ -167,6 +190,7 @@ class VelocityVerlet final : public Engine {
   }
   uint64_t check_every_;
   double max_speed_;
+  bool closing_kick_pending_ = false;
   size_t translational_ = 0, rotational_ = 0;
 };
 

@@ -25,6 +25,7 @@ class EnergyGuard final : public Engine {
     scale_ = std::max(e.total(EnergyKind::Kinetic), std::fabs(e.total(EnergyKind::Stored)));
   }
 
+  bool observes(uint64_t step) const override { return step % every_ == 0; }
   void step(Simulation& sim) override {
     if (sim.scene.step % every_ != 0 || !(scale_ > 0)) return;
     sim.measure_energy();

@@ -14,6 +14,7 @@ class CallbackRecorder final : public Engine {
   void start(Simulation& sim) override {
     if (at_start_) fn_(sim);
   }
+  bool observes(uint64_t step) const override { return step % every_ == 0; }
   void step(Simulation& sim) override {
     if (sim.scene.step % every_ == 0) fn_(sim);
   }

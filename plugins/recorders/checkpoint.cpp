@@ -31,19 +31,22 @@ class CheckpointRecorder final : public Engine {
     last_ = std::chrono::steady_clock::now();
   }
 
+  bool observes(uint64_t step) const override { return (every_ && step % every_ == 0) || time_due(); }
   void step(Simulation& sim) override {
     const bool by_steps = every_ && sim.scene.step % every_ == 0;
-    bool by_time = false;
-    if (seconds_ > 0) {
-      const auto now = std::chrono::steady_clock::now();
-      by_time = std::chrono::duration<double>(now - last_).count() >= seconds_;
-    }
+    // (A time that fell due after observes() was asked waits for the next step, which then
+    // is observed: a checkpoint is the state of one instant.)
+    const bool by_time = time_due() && !sim.step_unobserved();
     if (!by_steps && !by_time) return;
     checkpoint::save(sim, file_);
     last_ = std::chrono::steady_clock::now();
   }
 
  private:
+  bool time_due() const {
+    return seconds_ > 0 &&
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - last_).count() >= seconds_;
+  }
   uint64_t every_;
   double seconds_;
   std::string file_;

@@ -19,6 +19,7 @@ class EnergyCsv final : public Engine {
   EngineKind kind() const override { return EngineKind::Recorder; }
 
   void start(Simulation& sim) override { record(sim); }
+  bool observes(uint64_t step) const override { return step % every_ == 0; }
   void step(Simulation& sim) override {
     if (sim.scene.step % every_ == 0) record(sim);
   }

@@ -53,6 +53,7 @@ class VtkRecorder final : public Engine {
 
   void setup(Simulation&) override { make_directories(dir_); }
   void start(Simulation& sim) override { snapshot(sim); }
+  bool observes(uint64_t step) const override { return step % every_ == 0; }
   void step(Simulation& sim) override {
     if (sim.scene.step % every_ == 0) snapshot(sim);
   }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "core/error.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
 
@@ -172,4 +173,94 @@ TEST_CASE("off-centre collision conserves angular momentum about the origin", "[
   // Orientation integrated from the constant spin.
   const Quat want(Eigen::AngleAxisd(400 * sim.scene.dt * w0.norm(), w0.normalized()));
   CHECK(p.orient[0].angularDistance(want) < 1e-9);
+}
+
+namespace {
+
+// Three adhesive spheres in contact, spinning and moving: every term of the kicks is non-zero.
+void spinning_triplet(Simulation& sim) {
+  auto& p = sim.scene.particles;
+  const double r = 1e-7, d = 2 * r * (1 - 1e-3);
+  p.add_sphere(Vec3(0, 0, 0), r, 1000);
+  p.add_sphere(Vec3(d, 0, 0), r, 1000);
+  p.add_sphere(Vec3(0.5 * d, 0.8 * d, 0.1 * r), r, 1000);
+  p.vel[0] = Vec3(0.3, -0.2, 0.1), p.vel[1] = Vec3(-0.4, 0.1, 0), p.vel[2] = Vec3(0, 0.2, -0.3);
+  p.angvel[0] = Vec3(2e6, 0, -1e6), p.angvel[1] = Vec3(0, 3e6, 0), p.angvel[2] = Vec3(-1e6, 1e6, 4e6);
+  sim.scene.dt = 2e-12;
+  sim.add(Registry::instance().make_engine("collider.linked_cells", {}));
+  sim.add(Registry::instance().make_engine("law.adhesive_friction", {}));
+  sim.add(Registry::instance().make_engine("integrator.velocity_verlet", {}));
+}
+
+struct Snapshot {
+  std::vector<Vec3> pos, vel, angvel;
+  std::vector<Quat> orient;
+  bool operator==(const Snapshot& o) const {
+    // Exact comparison: the same bits, not merely close.
+    bool same_q = orient.size() == o.orient.size();
+    for (size_t i = 0; same_q && i < orient.size(); ++i) same_q = orient[i].coeffs() == o.orient[i].coeffs();
+    return pos == o.pos && vel == o.vel && angvel == o.angvel && same_q;
+  }
+};
+Snapshot snapshot(const Particles& p) { return {p.pos, p.vel, p.angvel, p.orient}; }
+
+// Looks at the scene every 7th step, and says so.
+class EverySeventh final : public Engine {
+ public:
+  explicit EverySeventh(std::vector<Snapshot>& seen) : seen_(seen) {}
+  EngineKind kind() const override { return EngineKind::Recorder; }
+  bool observes(uint64_t step) const override { return step % 7 == 0; }
+  void step(Simulation& sim) override {
+    if (sim.scene.step % 7 == 0) seen_.push_back(snapshot(sim.scene.particles));
+  }
+  std::vector<Snapshot>& seen_;
+};
+
+// Fails at the start of step `at`, before the integrator moves anything; observes nothing.
+class FailAt final : public Engine {
+ public:
+  explicit FailAt(uint64_t at) : at_(at) {}
+  EngineKind kind() const override { return EngineKind::Generic; }
+  bool observes(uint64_t) const override { return false; }
+  void begin_step(Simulation& sim) override {
+    if (sim.scene.step + 1 == at_) throw Error("planned failure", "test");
+  }
+  void step(Simulation&) override {}
+  uint64_t at_;
+};
+
+}  // namespace
+
+TEST_CASE("closing kicks left to the next step give the bits of separate steps", "[integrator]") {
+  // Reference: single steps (each one settled: Simulation::step outside a run).
+  Simulation ref;
+  spinning_triplet(ref);
+  std::vector<Snapshot> every7;
+  for (int s = 1; s <= 60; ++s) {
+    ref.step();
+    if (s % 7 == 0) every7.push_back(snapshot(ref.scene.particles));
+  }
+  REQUIRE(ref.scene.pairs.bonded_count() > 0);
+  REQUIRE(ref.scene.particles.angvel[0] != Vec3(2e6, 0, -1e6));  // torques acted
+
+  SECTION("one run, observed every 7th step") {
+    Simulation sim;
+    std::vector<Snapshot> seen;
+    spinning_triplet(sim);
+    sim.add(std::make_unique<EverySeventh>(seen));
+    REQUIRE(sim.run({.steps = 60}) == 60);
+    CHECK(snapshot(sim.scene.particles) == snapshot(ref.scene.particles));
+    REQUIRE(seen.size() == every7.size());
+    for (size_t k = 0; k < seen.size(); ++k) CHECK(seen[k] == every7[k]);
+  }
+  SECTION("a run that fails mid-way leaves the state of its last complete step") {
+    Simulation sim, ref29;
+    sim.add(std::make_unique<FailAt>(30));
+    spinning_triplet(sim);
+    spinning_triplet(ref29);
+    for (int s = 0; s < 29; ++s) ref29.step();
+    CHECK_THROWS_WITH(sim.run({.steps = 60}), Catch::Contains("planned failure"));
+    CHECK(sim.scene.step == 29);
+    CHECK(snapshot(sim.scene.particles) == snapshot(ref29.scene.particles));
+  }
 }
