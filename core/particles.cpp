@@ -58,6 +58,7 @@ void Particles::permute(const std::vector<uint32_t>& order) {
 
 void Particles::permute(const std::vector<uint32_t>& order, PermuteScratch& s) {
   for (auto* v : {&pos, &vel, &angvel, &force, &torque}) apply(*v, order, s.vec3);
+  if (prev_force.size() == order.size()) apply(prev_force, order, s.vec3);
   apply(orient, order, s.quat);
   for (auto* v : {&radius, &mass, &inertia}) apply(*v, order, s.real);
   for (auto* v : {&material, &group}) apply(*v, order, s.int32);

@@ -11,6 +11,9 @@ namespace agglo {
 
 struct Particles {
   std::vector<Vec3> pos, vel, angvel, force, torque;
+  // The forces of the previous evaluation, kept (by swapping arrays, not copying) only while
+  // an engine asks for them: Simulation::keep_previous_forces. Zero before the first step.
+  std::vector<Vec3> prev_force;
   std::vector<Quat> orient;
   std::vector<double> radius, mass, inertia;
   std::vector<int32_t> material, group;

@@ -66,16 +66,22 @@ void Simulation::setup() {
   if (set_up_) return;
   set_up_ = true;
   for (auto& e : engines_) e->setup(*this);
-  // The first half kick needs the forces of the initial configuration.
-  clear_forces();
+  // The first half kick needs the forces of the initial configuration (and there is no
+  // previous evaluation: its forces are zero).
+  if (keep_prev_force_) scene.particles.prev_force.assign(scene.particles.size(), Vec3::Zero());
+  clear_forces(false);
   for (auto& e : engines_)
     if (e->kind() == EngineKind::Collider || e->kind() == EngineKind::Law) e->step(*this);
   for (auto& e : engines_) e->start(*this);
 }
 
-void Simulation::clear_forces() {
+void Simulation::clear_forces(bool keep_previous) {
   auto& p = scene.particles;
   const long n = long(p.size());
+  if (keep_previous) {
+    p.prev_force.swap(p.force);
+    p.force.resize(size_t(n));
+  }
   auto clear = [&](long i) {
     p.force[size_t(i)].setZero();
     p.torque[size_t(i)].setZero();
@@ -95,7 +101,7 @@ void Simulation::step() {
   if (scene.dt != checked_dt_) check_dt();  // also for single steps, once per new dt
   if (!timing) {
     for (auto& e : engines_) e->begin_step(*this);
-    clear_forces();
+    clear_forces(keep_prev_force_);
     for (auto& e : engines_) e->step(*this);
     return;
   }
@@ -110,7 +116,7 @@ void Simulation::step() {
   double ignore = 0;
   lap(ignore);
   for (size_t k = 0; k < n; ++k) engines_[k]->begin_step(*this), lap(engine_seconds_[k]);
-  clear_forces();
+  clear_forces(keep_prev_force_);
   lap(engine_seconds_[n]);
   for (size_t k = 0; k < n; ++k) engines_[k]->step(*this), lap(engine_seconds_[k]);
 }

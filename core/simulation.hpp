@@ -46,6 +46,9 @@ class Simulation {
   double stable_dt_limit() const;
   // Refuse dt above the stability limit unless the user insists.
   bool allow_unstable_dt = false;
+  // Engines that need the forces of the previous evaluation (Particles::prev_force) say so in
+  // their setup(); a step then swaps the force arrays instead of only zeroing them.
+  void keep_previous_forces() { keep_prev_force_ = true; }
 
   // Wall time spent in each engine (begin_step + step) and in clearing the forces, summed
   // over the steps made while `timing` was on (two clock reads per engine and step).
@@ -85,7 +88,7 @@ class Simulation {
 
  private:
   void check_dt();
-  void clear_forces();
+  void clear_forces(bool keep_previous);
   bool observed(uint64_t step) const;
   void settle();
   std::vector<std::unique_ptr<Engine>> engines_;
@@ -95,6 +98,7 @@ class Simulation {
   RunProgress run_;
   volatile bool stop_requested_ = false;
   bool step_unobserved_ = false;
+  bool keep_prev_force_ = false;
 };
 
 }  // namespace agglo

@@ -220,7 +220,9 @@ TEST_CASE("a repeated law evaluation at the same time changes nothing", "[physic
     a->step();
     b->setup();
     for (auto& e : eng) e->begin_step(*b);
-    std::fill(p.force.begin(), p.force.end(), Vec3::Zero());
+    // What Simulation::step does here: the law asked for the previous forces.
+    p.prev_force.swap(p.force);
+    p.force.assign(p.size(), Vec3::Zero());
     std::fill(p.torque.begin(), p.torque.end(), Vec3::Zero());
     eng[0]->step(*b);
     law->step(*b);

@@ -35,9 +35,8 @@ using namespace adhesive;
 // Pairs per block of the parallel loop; energies are summed per block, then over blocks in
 // order, so the booked energies do not depend on the thread count either.
 constexpr size_t kBlock = 512;
-// Below this many pairs (particles) a parallel loop costs more in thread wake-ups than it saves.
+// Below this many pairs a parallel loop costs more in thread wake-ups than it saves.
 constexpr size_t kParallelPairs = 1024;
-constexpr long kParallelMin = 1024;
 
 class AdhesiveFriction;
 using KernelFn = void (*)(AdhesiveFriction&, Simulation&);
@@ -89,28 +88,18 @@ class AdhesiveFriction final : public Engine {
       ch_dis_t_ = e.channel("dissipated.twisting", EnergyKind::Dissipated);
     }
     if (viscous_channel_) ch_dis_v_ = e.channel("dissipated.viscous", EnergyKind::Dissipated);
+    // The accelerations of the previous evaluation, for the end-of-step velocity estimate of
+    // dδ/dt.
+    if (viscous_) sim.keep_previous_forces();
     refresh_radii(sim.scene.particles);
   }
 
-  void begin_step(Simulation& sim) override {
+  void begin_step(Simulation&) override {
     begun_ = true;  // the integrator is about to move the particles by one step of dt
-    if (!viscous_) return;
-    // Forces of the previous evaluation, for the end-of-step velocity estimate of dδ/dt.
-    const auto& p = sim.scene.particles;
-    acc_.resize(p.size());
-    const long n = long(p.size());
-    if (worth_threads(n, kParallelMin)) {
-#pragma omp parallel for schedule(static)
-      for (long i = 0; i < n; ++i) acc_[size_t(i)] = p.force[size_t(i)] / p.mass[size_t(i)];
-    } else {
-      for (long i = 0; i < n; ++i) acc_[size_t(i)] = p.force[size_t(i)] / p.mass[size_t(i)];
-    }
   }
 
   void step(Simulation& sim) override {
     if (sim.scene.particles.size() != n_seen_) refresh_radii(sim.scene.particles);
-    if (viscous_ && acc_.size() != sim.scene.particles.size())
-      acc_.assign(sim.scene.particles.size(), Vec3::Zero());
     kernel_(*this, sim);
   }
 
@@ -181,7 +170,6 @@ class AdhesiveFriction final : public Engine {
   bool vector_path_ = true;
   double mono_r_ = 0;
   PairConst mono_c_;
-  std::vector<Vec3> acc_;
   // Parallel evaluations: each particle's owning part (-1: shared), the shared particles, and
   // the outputs of pairs that touch a shared particle; for the pair table of generation
   // owner_generation_ split into owner_parts_ parts.
@@ -293,7 +281,7 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
       __builtin_prefetch(&p.vel[jn]);
       __builtin_prefetch(&p.angvel[jn]);
       __builtin_prefetch(&p.orient[jn]);
-      if constexpr (Viscous) __builtin_prefetch(&law.acc_[jn]);
+      if constexpr (Viscous) __builtin_prefetch(&p.prev_force[jn]), __builtin_prefetch(&p.mass[jn]);
       // The contact states come in order, but at 192 B each they outrun the hardware prefetcher.
       const char* sn = reinterpret_cast<const char*>(&st[kn]);
       __builtin_prefetch(sn), __builtin_prefetch(sn + 64), __builtin_prefetch(sn + 128);
@@ -304,7 +292,7 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     in.dx[l] = d.x(), in.dy[l] = d.y(), in.dz[l] = d.z();
     in.vx[l] = v.x(), in.vy[l] = v.y(), in.vz[l] = v.z();
     if constexpr (Viscous) {
-      const Vec3 a = law.acc_[i] - law.acc_[j];
+      const Vec3 a = p.prev_force[i] / p.mass[i] - p.prev_force[j] / p.mass[j];
       in.ax[l] = a.x(), in.ay[l] = a.y(), in.az[l] = a.z();
     }
     const Vec3 w = p.angvel[i] - p.angvel[j];
@@ -397,7 +385,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const bool batched = law.mono_ && law.vector_path_;
   const BatchConst bc = batch_constants(law, tau, h);
   const PairLoop ctx{p, pairs, st, law.mono_ ? &law.mono_c_ : nullptr, &law.m_,
-                     Viscous ? law.acc_.data() : nullptr, dt, h, tau, tol, first_eval};
+                     dt, h, tau, tol, first_eval};
 
   // The pair blocks are split into `parts` consecutive ranges (one per thread). A particle
   // whose pairs all lie in one part is that part's own: it adds their forces as it goes, in

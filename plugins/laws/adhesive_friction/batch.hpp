@@ -23,7 +23,7 @@ constexpr int kBatch = 64;
 struct BatchIn {
   alignas(64) double dx[kBatch], dy[kBatch], dz[kBatch];  // pos_i - pos_j
   alignas(64) double vx[kBatch], vy[kBatch], vz[kBatch];  // vel_i - vel_j (half step)
-  alignas(64) double ax[kBatch], ay[kBatch], az[kBatch];  // acc_i - acc_j (previous forces)
+  alignas(64) double ax[kBatch], ay[kBatch], az[kBatch];  // a_i - a_j (previous evaluation's forces)
   alignas(64) double wx[kBatch], wy[kBatch], wz[kBatch];  // angvel_i - angvel_j
   alignas(64) double qiw[kBatch], qix[kBatch], qiy[kBatch], qiz[kBatch];
   alignas(64) double qjw[kBatch], qjx[kBatch], qjy[kBatch], qjz[kBatch];

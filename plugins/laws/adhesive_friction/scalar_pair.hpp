@@ -18,7 +18,6 @@ struct PairLoop {
   std::vector<ContactState>& st;
   const PairConst* mono;     // the constants of a monodisperse scene, else null
   const Material* material;  // for a polydisperse pair's constants
-  const Vec3* acc;           // accelerations of the previous evaluation (viscous only)
   double dt, h, tau, tol;    // step, half step, time since the last evaluation, JKR tolerance
   bool first_eval;           // contacts found now are initial bonds (no connection energy)
 };
@@ -89,7 +88,7 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
   double fvis = 0;
   if constexpr (Viscous) {
     // End-of-step estimate of the normal relative velocity (second order).
-    const Vec3 vend = vrel + h * (ctx.acc[i] - ctx.acc[j]);
+    const Vec3 vend = vrel + h * (p.prev_force[i] / p.mass[i] - p.prev_force[j] / p.mass[j]);
     fvis = c.cv * x * c.c.a0 * (-n.dot(vend));
     const double rate_half = -n.dot(vrel);
     dis_v += 0.5 * (created ? (first_eval ? 0.0 : dt) : tau) * ((created ? 0.0 : s.fvis) + fvis) * rate_half;
