@@ -122,7 +122,10 @@ def main(argv=None):
                          "builds and first-touch page faults are a small part of either code's time)")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--warmup", type=int, default=0, help="agglo steps before timing (0: time from step 0 like LAMMPS)")
+    ap.add_argument("--warmup", type=int, default=1,
+                    help="agglo steps before timing (1: the first step, which holds agglo's one-time renumbering "
+                         "of the input into cell order, the counterpart of the atom sort LAMMPS makes in its "
+                         "setup, outside its loop time)")
     ap.add_argument("--dt", type=float, default=0.05 * T_C)
     ap.add_argument("--skin", type=float, default=0.1, help="agglo Verlet skin (r units); LAMMPS uses 0.1 r1")
     ap.add_argument("--sort-every", type=int, default=0, help="agglo: renumber particles every K list builds")

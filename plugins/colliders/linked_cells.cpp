@@ -332,12 +332,13 @@ class LinkedCells final : public Engine {
     if (order_.size() != p.size()) return;
     p.permute(order_, permute_scratch_);
     sim.scene.pairs.renumber(order_, p.size());
-    std::vector<Vec3> r(ref_.size());
+    auto& r = permute_scratch_.vec3;  // (permute() leaves its buffers free for reuse)
+    r.resize(ref_.size());
     for (size_t k = 0; k < order_.size(); ++k) r[k] = ref_[order_[k]];
     ref_.swap(r);
-    std::vector<uint64_t> kk(key_.size());
-    for (size_t k = 0; k < order_.size(); ++k) kk[k] = key_[order_[k]];
-    key_.swap(kk);
+    dense_tmp_.resize(key_.size());
+    for (size_t k = 0; k < order_.size(); ++k) dense_tmp_[k] = key_[order_[k]];
+    key_.swap(dense_tmp_);
     std::iota(order_.begin(), order_.end(), 0u);
     generation_ = sim.scene.pairs.generation();
   }
@@ -354,7 +355,7 @@ class LinkedCells final : public Engine {
   // Scratch kept between builds (no allocation once sizes settle).
   std::vector<uint64_t> key_, cell_key_, col_key_;
   std::vector<uint32_t> order_, cell_start_, col_cell_, col_nbr_;
-  std::vector<uint64_t> dense_, dense_tmp_;  // radix sort scratch
+  std::vector<uint64_t> dense_, dense_tmp_;  // radix sort (and renumbering) scratch
   std::vector<uint32_t> order_tmp_;
   Particles::PermuteScratch permute_scratch_;  // renumbering reuses its buffers
   std::vector<size_t> count_;
