@@ -23,6 +23,7 @@ class PartBalance {
       seconds_.assign(size_t(parts), 0.0);
       evals_ = 0;
     }
+    nb_ = nb;
     cut_.resize(size_t(parts) + 1);
     cut_[0] = 0, cut_[size_t(parts)] = nb;
     for (int p = 1; p < parts; ++p) {
@@ -55,7 +56,12 @@ class PartBalance {
         const double frac = seconds_[p] > 0 ? (want - before) / seconds_[p] : 0.5;
         target[q] = split_[p] + width * std::clamp(frac, 0.0, 1.0);
       }
-      for (size_t q = 1; q < parts; ++q) split_[q] += 0.5 * (target[q] - split_[q]);
+      // A cut less than a block away from its target stays: such moves follow the noise of
+      // the timings, and each one costs the caller a recomputation of what depends on the cuts.
+      bool far = false;
+      for (size_t q = 1; q < parts; ++q) far = far || std::fabs(target[q] - split_[q]) * double(nb_) >= 1.0;
+      if (far)
+        for (size_t q = 1; q < parts; ++q) split_[q] += 0.5 * (target[q] - split_[q]);
     }
     std::fill(seconds_.begin(), seconds_.end(), 0.0);
   }
@@ -64,6 +70,7 @@ class PartBalance {
   std::vector<double> split_;    // the cuts as fractions of the blocks (parts + 1 of them)
   std::vector<double> seconds_;  // each part's time since the last move
   std::vector<size_t> cut_;
+  size_t nb_ = 0;  // the blocks of the last cuts()
   int evals_ = 0;
 };
 

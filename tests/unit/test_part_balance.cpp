@@ -64,3 +64,29 @@ TEST_CASE("part balance keeps every part a block when blocks are few", "[balance
   check_valid(pb.cuts(3, 3), 3, 3);
   check_valid(pb.cuts(5, 2), 5, 2);  // the table shrank: the same fractions, valid cuts
 }
+
+TEST_CASE("part balance does not follow timing noise smaller than a block", "[balance]") {
+  // 41 blocks of equal work: equal times lie halfway between two cuts (20 or 21 blocks for
+  // the first part), and each part's time is off by up to +-1 % at random (a shared machine).
+  // Following that noise would flip the cut at nearly every move, and each move costs the law
+  // a recomputation of its particles' owners.
+  const size_t nb = 41;
+  PartBalance pb;
+  uint64_t seed = 12345;
+  auto noise = [&] {
+    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+    return 0.01 * (double(seed >> 11) / double(1ull << 53) * 2 - 1);
+  };
+  int moves = 0;
+  std::vector<size_t> last = pb.cuts(nb, 2);
+  for (int k = 0; k < 100 * PartBalance::kEvery; ++k) {
+    const auto& c = pb.cuts(nb, 2);
+    if (c != last) ++moves, last = c;
+    for (int p = 0; p < 2; ++p) pb.record(p, double(c[size_t(p) + 1] - c[size_t(p)]) * (1 + noise()));
+    pb.rebalance();
+  }
+  INFO(moves << " moves of the cut in 100 rebalances");
+  CHECK(moves <= 2);
+  const size_t cut = pb.cuts(nb, 2)[1];
+  CHECK((cut == 20 || cut == 21));
+}

@@ -170,11 +170,13 @@ class AdhesiveFriction final : public Engine {
   bool vector_path_ = true;
   double mono_r_ = 0;
   PairConst mono_c_;
-  // Parallel evaluations: each particle's owning part (-1: shared), the shared particles, and
-  // the outputs of pairs that touch a shared particle; for the pair table of generation
-  // owner_generation_ split into owner_parts_ parts.
+  // Parallel evaluations: each particle's owning part (kShared: its pairs lie in two parts),
+  // the pairs [shared_lo_, shared_hi_) that hold every pair touching a shared particle, and
+  // their outputs (out_[k - shared_lo_]); for the pair table of generation owner_generation_
+  // cut at owner_cuts_.
+  static constexpr int8_t kNoPair = -2, kShared = -1;
   std::vector<int8_t> owner_;
-  std::vector<uint32_t> shared_;
+  size_t shared_lo_ = 0, shared_hi_ = 0;
   std::vector<PairOut> out_;
   uint64_t owner_generation_ = 0;
   size_t owner_n_ = 0;
@@ -182,26 +184,31 @@ class AdhesiveFriction final : public Engine {
   // The parts' ranges of pair blocks, moved to equal times as the run goes.
   PartBalance balance_;
   std::vector<size_t> whole_;  // a serial evaluation's one range
-  // Which part owns each particle when part p takes the pair blocks [cuts[p], cuts[p + 1]).
+  // Which part owns each particle when part p takes the pair blocks [cuts[p], cuts[p + 1]):
+  // one pass over the pairs, and one more for the window of pairs touching shared particles.
+  // (Shared particles lie near a cut: the window is a few slabs of cells' worth of pairs.)
   void assign_owners(const PairList& pairs, size_t n, const std::vector<size_t>& cuts) {
     if (pairs.generation() == owner_generation_ && n == owner_n_ && cuts == owner_cuts_) return;
     owner_generation_ = pairs.generation(), owner_n_ = n, owner_cuts_ = cuts;
-    const auto& off = pairs.offsets();
-    const auto& inc = pairs.incident();
-    if (off.size() != n + 1)
-      throw Error("pair index out of date (no collider before the law?)", kKey);
-    auto part_of = [&](uint32_t k) {  // the part whose block range holds pair k
-      return int(std::upper_bound(cuts.begin() + 1, cuts.end(), size_t(k / kBlock)) - cuts.begin()) - 1;
-    };
-    owner_.assign(n, 0);
-    shared_.clear();
-    for (size_t i = 0; i < n; ++i) {
-      if (off[i] == off[i + 1]) continue;
-      const int lo = part_of(inc[off[i]]), hi = part_of(inc[off[i + 1] - 1]);  // ascending
-      if (lo == hi) owner_[i] = int8_t(lo);
-      else owner_[i] = -1, shared_.push_back(uint32_t(i));
+    const size_t m = pairs.size();
+    const uint32_t *first = pairs.first.data(), *second = pairs.second.data();
+    owner_.assign(n, kNoPair);
+    for (size_t part = 0; part + 1 < cuts.size(); ++part) {
+      const size_t k_end = std::min(m, cuts[part + 1] * kBlock);
+      for (size_t k = cuts[part] * kBlock; k < k_end; ++k)
+        for (const uint32_t x : {first[k], second[k]}) {
+          if (x >= n) throw Error("pair table out of date (no collider before the law?)", kKey);
+          int8_t& o = owner_[x];
+          if (o == kNoPair) o = int8_t(part);
+          else if (o != int8_t(part)) o = kShared;
+        }
     }
-    out_.resize(pairs.size());
+    shared_lo_ = m, shared_hi_ = 0;
+    for (size_t k = 0; k < m; ++k)
+      if (owner_[first[k]] == kShared || owner_[second[k]] == kShared)
+        shared_lo_ = std::min(shared_lo_, k), shared_hi_ = k + 1;
+    if (shared_lo_ > shared_hi_) shared_lo_ = shared_hi_ = 0;
+    out_.resize(shared_hi_ - shared_lo_);
   }
   std::vector<std::array<double, 5>> dis_;   // per block: connection, rolling, sliding, twisting, viscous
   // Elapsed time since the last evaluation is dt if begin_step() ran in between (a regular
@@ -447,7 +454,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
           p.force[j] -= ok.f;
           if constexpr (kRot) p.torque[j] += ok.tj;
         }
-        if (!(own_i && own_j)) law.out_[k] = ok;  // for a shared particle's gather
+        if (!(own_i && own_j)) law.out_[k - law.shared_lo_] = ok;  // for a shared particle's gather
       }
       law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
     }
@@ -462,26 +469,22 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   }
 
   if (parallel) {
-    // The shared particles gather their pairs' outputs in ascending order.
-    const auto& off = pairs.offsets();
-    const auto& inc = pairs.incident();
-    for (const uint32_t i : law.shared_) {
-      Vec3 f = p.force[i];
-      Vec3 t = p.torque[i];
-      for (uint32_t q = off[i]; q < off[i + 1]; ++q) {
-        const uint32_t k = inc[q];
-        if (!bonded[k]) continue;
-        const PairOut& ok = law.out_[k];
-        if (first[k] == i) {
-          f += ok.f;
-          if constexpr (kRot) t += ok.ti;
-        } else {
-          f -= ok.f;
-          if constexpr (kRot) t += ok.tj;
-        }
+    // The shared particles add their pairs' outputs in ascending pair order (as a serial loop
+    // would: their forces hold no contribution of this law yet).
+    constexpr int8_t kShared = AdhesiveFriction::kShared;
+    for (size_t k = law.shared_lo_; k < law.shared_hi_; ++k) {
+      if (!bonded[k]) continue;
+      const uint32_t i = first[k], j = second[k];
+      if (owner[i] != kShared && owner[j] != kShared) continue;
+      const PairOut& ok = law.out_[k - law.shared_lo_];
+      if (owner[i] == kShared) {
+        p.force[i] += ok.f;
+        if constexpr (kRot) p.torque[i] += ok.ti;
       }
-      p.force[i] = f;
-      if constexpr (kRot) p.torque[i] = t;
+      if (owner[j] == kShared) {
+        p.force[j] -= ok.f;
+        if constexpr (kRot) p.torque[j] += ok.tj;
+      }
     }
   }
   double dis_c = 0, dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
