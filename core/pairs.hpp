@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 
 namespace boost::archive {
 class binary_oarchive;
@@ -77,16 +78,15 @@ class PairState final : public PairStateBase {
     spare_.resize(from.size());
     const long m = long(from.size());
     // In parallel for large tables (a pure copy: the same result on any number of threads).
-#pragma omp parallel for schedule(static) if (m > 16384)
-    for (long k = 0; k < m; ++k) {
+    parallel_for(m, 4096, [&](long k) {
       if (from[size_t(k)] < 0) {
         spare_[size_t(k)] = T{};
-        continue;
+        return;
       }
       spare_[size_t(k)] = std::move(data[size_t(from[size_t(k)])]);
       if constexpr (requires(T& t) { t.flip(); })
         if (flipped && (*flipped)[size_t(k)]) spare_[size_t(k)].flip();
-    }
+    });
     data.swap(spare_);
   }
   void remap_ascending(const std::vector<int64_t>& from) override {

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/parallel.hpp"
+
 namespace agglo {
 
 void Particles::reserve(size_t n) {
@@ -45,8 +47,7 @@ template <class T>
 void apply(std::vector<T>& v, const std::vector<uint32_t>& order, std::vector<T>& buf) {
   const long n = long(order.size());
   buf.resize(size_t(n));
-#pragma omp parallel for schedule(static) if (n > 16384)
-  for (long k = 0; k < n; ++k) buf[size_t(k)] = v[order[size_t(k)]];
+  parallel_for(n, 4096, [&](long k) { buf[size_t(k)] = v[order[size_t(k)]]; });
   v.swap(buf);
 }
 }  // namespace

@@ -39,8 +39,11 @@ namespace {
 
 constexpr int kBits = 21;  // bits per axis in a packed cell key
 constexpr int64_t kMaxCell = (int64_t(1) << kBits) - 2;
-// Below this many particles a parallel loop costs more in thread wake-ups than it saves.
+// Below this many particles a parallel loop costs more in thread wake-ups than it saves (for
+// the per-step check; and for the copies and keys of a rebuild, which are shorter per particle).
 constexpr long kParallelMin = 1024;
+constexpr long kParallelBuild = 4096;
+constexpr long kChunk = 1024;  // particles per piece of the key computation
 // Candidates tested at once, without branches, in the pair search.
 constexpr uint32_t kWindow = 4;
 
@@ -106,20 +109,36 @@ class LinkedCells final : public Engine {
     const double inv_h = 1 / h;
 
     // 1. Cell keys (coordinates start at 1, so that "coordinate - 1" never borrows).
+    // (In parallel by chunks of particles: each chunk's lowest corner, then its keys, marking
+    // a particle outside the grid.)
+    const long nl = long(n), chunks = (nl + kChunk - 1) / kChunk;
+    chunk_lo_.resize(size_t(chunks));
+    parallel_for(chunks, kParallelBuild / kChunk, [&](long c) {
+      Vec3 l = Vec3::Constant(std::numeric_limits<double>::infinity());
+      for (long i = c * kChunk; i < std::min(nl, (c + 1) * kChunk); ++i) l = l.cwiseMin(p.pos[size_t(i)]);
+      chunk_lo_[size_t(c)] = l;
+    });
     Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
-    for (const auto& x : p.pos) lo = lo.cwiseMin(x);
+    for (const Vec3& l : chunk_lo_) lo = lo.cwiseMin(l);
     lo -= Vec3::Constant(h);
     key_.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const Vec3 c = (p.pos[i] - lo) * inv_h;
-      const int64_t cx = int64_t(c.x()), cy = int64_t(c.y()), cz = int64_t(c.z());
-      if (cx >= kMaxCell || cy >= kMaxCell || cz >= kMaxCell)
-        throw Error("scene too wide for the cell grid (particle " + std::to_string(i) + " is " +
-                        format_number((p.pos[i] - lo).norm()) + " m from the others)",
-                    "collider.linked_cells",
-                    "particles flew far apart; remove escaped ones or use a larger skin");
-      key_[i] = pack(cx, cy, cz);
-    }
+    chunk_bad_.resize(size_t(chunks));
+    parallel_for(chunks, kParallelBuild / kChunk, [&](long c) {
+      long bad = nl;  // the chunk's first particle outside the grid, if any
+      for (long i = c * kChunk; i < std::min(nl, (c + 1) * kChunk); ++i) {
+        const Vec3 x = (p.pos[size_t(i)] - lo) * inv_h;
+        const int64_t cx = int64_t(x.x()), cy = int64_t(x.y()), cz = int64_t(x.z());
+        if (cx >= kMaxCell || cy >= kMaxCell || cz >= kMaxCell) bad = std::min(bad, i);
+        else key_[size_t(i)] = pack(cx, cy, cz);
+      }
+      chunk_bad_[size_t(c)] = bad;
+    });
+    const long bad = chunks ? *std::min_element(chunk_bad_.begin(), chunk_bad_.end()) : nl;
+    if (bad < nl)
+      throw Error("scene too wide for the cell grid (particle " + std::to_string(bad) + " is " +
+                      format_number((p.pos[size_t(bad)] - lo).norm()) + " m from the others)",
+                  "collider.linked_cells",
+                  "particles flew far apart; remove escaped ones or use a larger skin");
     if (order_.size() != n) {
       order_.resize(n);
       std::iota(order_.begin(), order_.end(), 0u);
@@ -135,11 +154,14 @@ class LinkedCells final : public Engine {
       std::fill(v->begin() + long(n), v->end(), std::numeric_limits<double>::quiet_NaN());
     }
     for (size_t k = 0; k < n; ++k) {
-      const uint32_t i = order_[k];
-      if (k == 0 || key_[i] != cell_key_.back()) cell_key_.push_back(key_[i]), cell_start_.push_back(uint32_t(k));
-      sx_[k] = p.pos[i].x(), sy_[k] = p.pos[i].y(), sz_[k] = p.pos[i].z();
-      sr_[k] = p.radius[i];
+      const uint64_t key = key_[order_[k]];
+      if (k == 0 || key != cell_key_.back()) cell_key_.push_back(key), cell_start_.push_back(uint32_t(k));
     }
+    parallel_for(nl, kParallelBuild, [&](long k) {
+      const uint32_t i = order_[size_t(k)];
+      sx_[size_t(k)] = p.pos[i].x(), sy_[size_t(k)] = p.pos[i].y(), sz_[size_t(k)] = p.pos[i].z();
+      sr_[size_t(k)] = p.radius[i];
+    });
     cell_start_.push_back(uint32_t(n));
     const long nc = long(cell_key_.size());
     // A sentinel cell (no particles, a key above any real one), so that the cursors below
@@ -178,10 +200,11 @@ class LinkedCells final : public Engine {
     found_.resize(size_t(threads));
     const uint64_t dy1 = uint64_t(1) << kBits, dx1 = uint64_t(1) << (2 * kBits);
     const uint64_t column[4] = {dy1, dx1 - dy1, dx1, dx1 + dy1};  // in cell-key units
-#pragma omp parallel num_threads(threads) if (threads > 1)
-    {
-      // Pairs found, as positions in cell order (mapped to particles below).
-      auto& mine = found_[size_t(omp_get_thread_num())];
+    // (The loop over columns is a worksharing loop: called inside a region, the threads share
+    // it; called alone, one thread runs all of it.)
+    auto search = [&](int thread) {
+      // Pairs found, as positions in cell order (mapped to particles at the end).
+      auto& mine = found_[size_t(thread)];
       size_t cnt = 0;
       const uint64_t* const keys = cell_key_.data();
       const double *const sx = sx_.data(), *const sy = sy_.data(), *const sz = sz_.data(),
@@ -240,14 +263,18 @@ class LinkedCells final : public Engine {
         }
       }
       mine.resize(cnt);
-    }
-
-    // Cell-order positions to particles, (i < j).
-    for (auto& f : found_)
-      for (auto& pr : f) {
+      // Cell-order positions to particles, (i < j).
+      for (auto& pr : mine) {
         const uint32_t i = order_[pr.first], j = order_[pr.second];
         pr = {std::min(i, j), std::max(i, j)};
       }
+    };
+    if (threads > 1) {
+#pragma omp parallel num_threads(threads)
+      search(omp_get_thread_num());
+    } else {
+      search(0);
+    }
 
     // 5. Counting sort by first, then by second within each first (short runs).
     size_t m = 0;
@@ -269,7 +296,8 @@ class LinkedCells final : public Engine {
     }
     sim.scene.pairs.rebuild_from(pairs, n);
     generation_ = sim.scene.pairs.generation();
-    ref_ = p.pos;
+    ref_.resize(n);
+    parallel_for(nl, kParallelBuild, [&](long i) { ref_[size_t(i)] = p.pos[size_t(i)]; });
     // Renumber after the first build (a scene read from a file or built by aggregation comes
     // in no spatial order), then every sort_every builds.
     if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;
@@ -360,6 +388,8 @@ class LinkedCells final : public Engine {
   Particles::PermuteScratch permute_scratch_;  // renumbering reuses its buffers
   std::vector<size_t> count_;
   std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
+  std::vector<Vec3> chunk_lo_;               // per chunk of particles: lowest corner
+  std::vector<long> chunk_bad_;              // per chunk: first particle outside the grid
   std::vector<PairVec> found_;
   PairVec pairs_;  // the sorted list handed to PairList::rebuild_from
 };
