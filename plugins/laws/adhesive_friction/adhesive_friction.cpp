@@ -289,6 +289,7 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
       __builtin_prefetch(&p.angvel[jn]);
       __builtin_prefetch(&p.orient[jn]);
       if constexpr (Viscous) __builtin_prefetch(&p.prev_force[jn]), __builtin_prefetch(&p.mass[jn]);
+      __builtin_prefetch(&p.force[jn], 1), __builtin_prefetch(&p.torque[jn], 1);
       // The contact states come in order, but at 192 B each they outrun the hardware prefetcher.
       const char* sn = reinterpret_cast<const char*>(&st[kn]);
       __builtin_prefetch(sn), __builtin_prefetch(sn + 64), __builtin_prefetch(sn + 128);
