@@ -2,7 +2,8 @@
 // An engine is one pluggable step of the loop. Simulation::step() calls, in list order,
 // begin_step() on every engine (the integrator's first half: kick and drift), then clears
 // forces and torques, then step() on every engine (collider, laws, the integrator's closing
-// kick, recorders). Recorders therefore see positions, velocities and forces of one instant.
+// kick, recorders). Recorders therefore see positions, velocities and forces of one instant
+// (a closing kick that no engine observes may wait for the next begin_step: see observes()).
 // Colliders and laws also run step() once inside Simulation::setup() to evaluate the initial
 // forces, so a law's step() must tolerate being called twice at the same scene time (history
 // that integrates over time uses the time elapsed since the law's previous evaluation).
