@@ -247,3 +247,42 @@ TEST_CASE("a repeated law evaluation at the same time changes nothing", "[physic
     CHECK(b->scene.energy.value(c.name) == Approx(c.value).margin(1e-9 * jkr_pair().energy_unit));
   }
 }
+
+// The law keeps no forces in its contact state: when a contact breaks it rebuilds the last
+// evaluation's forces from the state and the positions a step back. The energy it books must
+// be the one of the forces the particles actually felt: the stored energy U lost, less the
+// work 0.5 dt (f . v_rel + t_i . w_i + t_j . w_j) those forces did in the breaking step (at
+// the half-step velocities). Without viscous damping the forces on the two grains are the
+// contact's, so the test reads them off the particles the step before the break.
+TEST_CASE("the energy booked at a break uses the last evaluation's forces", "[physics][break]") {
+  auto sim = make_sim(0.05 * t_c(), {{"viscous", false}});
+  add(*sim, Vec3::Zero());
+  add(*sim, Vec3(d_eq(), 0, 0), Vec3(15, 6, -4));  // pulled off with a shear
+  auto& p = sim->scene.particles;
+  p.angvel[0] = Vec3(3e8, -2e8, 1e8);  // twisting and rolling
+  p.angvel[1] = Vec3(-4e8, 1e8, 3e8);
+  p.orient[0] = agglo::Quat(Eigen::AngleAxisd(0.7, Vec3(1, -2, 1).normalized()));
+  p.orient[1] = agglo::Quat(Eigen::AngleAxisd(2.1, Vec3(0, 1, 3).normalized()));
+  sim->setup();
+  REQUIRE(sim->scene.pairs.bonded_count() == 1);
+  const double dt = sim->scene.dt, h = 0.5 * dt, unit = jkr_pair().energy_unit;
+  int steps = 0;
+  for (; sim->scene.pairs.bonded_count() == 1 && steps < 1000; ++steps) {
+    sim->measure_energy();
+    const double stored = sim->scene.energy.total(agglo::EnergyKind::Stored);
+    const double booked = channel(*sim, "dissipated.connection");
+    const Vec3 f = p.force[0], ti = p.torque[0], tj = p.torque[1];
+    // The velocities the breaking step's evaluation sees: half a kick on.
+    const Vec3 vrel = (p.vel[0] + h * f / p.mass[0]) - (p.vel[1] - h * f / p.mass[1]);
+    const Vec3 wi = p.angvel[0] + h * ti / p.inertia[0], wj = p.angvel[1] + h * tj / p.inertia[1];
+    const double work = 0.5 * dt * (f.dot(vrel) + ti.dot(wi) + tj.dot(wj));
+    sim->step();
+    if (sim->scene.pairs.bonded_count() == 1) continue;
+    sim->measure_energy();
+    const double got = channel(*sim, "dissipated.connection") - booked;
+    CAPTURE(steps, stored / unit, work / unit, 0.5 * dt * (ti.dot(wi) + tj.dot(wj)) / unit);
+    REQUIRE(ti.norm() > 1e-3 * jkr_pair().Fc * r1);  // the torques take part
+    CHECK(got == Approx(stored - work).epsilon(0).margin(1e-11 * unit));
+  }
+  REQUIRE(sim->scene.pairs.bonded_count() == 0);
+}

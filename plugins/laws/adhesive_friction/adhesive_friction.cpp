@@ -290,10 +290,9 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
       __builtin_prefetch(&p.orient[jn]);
       if constexpr (Viscous) __builtin_prefetch(&p.prev_force[jn]), __builtin_prefetch(&p.mass[jn]);
       __builtin_prefetch(&p.force[jn], 1), __builtin_prefetch(&p.torque[jn], 1);
-      // The contact states come in order, but at 192 B each they outrun the hardware prefetcher.
+      // The contact states come in order, but at 120 B each they outrun the hardware prefetcher.
       const char* sn = reinterpret_cast<const char*>(&st[kn]);
-      __builtin_prefetch(sn), __builtin_prefetch(sn + 64), __builtin_prefetch(sn + 128);
-      __builtin_prefetch(sn + sizeof(ContactState) - 1);
+      __builtin_prefetch(sn), __builtin_prefetch(sn + 64), __builtin_prefetch(sn + sizeof(ContactState) - 1);
     }
     in.bonded[l] = 1;
     const Vec3 d = p.pos[i] - p.pos[j], v = p.vel[i] - p.vel[j];
@@ -340,13 +339,10 @@ template <bool Rolling, bool Sliding, bool Twisting, bool Corrections>
   if constexpr (Sliding) s.zeta = Vec3(b.zx[l], b.zy[l], b.zz[l]);
   if constexpr (Twisting) s.phi = b.phi[l];
   s.sx = b.sx[l];
-  s.f = Vec3(b.fx[l], b.fy[l], b.fz[l]);
-  s.ti = Vec3(b.tix[l], b.tiy[l], b.tiz[l]);
-  s.tj = Vec3(b.tjx[l], b.tjy[l], b.tjz[l]);
   s.fvis = b.fvis[l];
   o.f = Vec3(b.ftx[l], b.fty[l], b.ftz[l]);
-  o.ti = s.ti;
-  o.tj = s.tj;
+  o.ti = Vec3(b.tix[l], b.tiy[l], b.tiz[l]);
+  o.tj = Vec3(b.tjx[l], b.tjy[l], b.tjz[l]);
 }
 
 // The batches of the bonded pairs list[0 .. count): vectorised, each lane that is not ok by

@@ -39,7 +39,6 @@ struct BatchIn {
 struct BatchOut {
   alignas(64) double xix[kBatch], xiy[kBatch], xiz[kBatch];
   alignas(64) double zx[kBatch], zy[kBatch], zz[kBatch];
-  alignas(64) double fx[kBatch], fy[kBatch], fz[kBatch];  // conservative force on i
   alignas(64) double tix[kBatch], tiy[kBatch], tiz[kBatch], tjx[kBatch], tjy[kBatch], tjz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];
   alignas(64) double ftx[kBatch], fty[kBatch], ftz[kBatch];  // total force on i (with viscous)
@@ -295,7 +294,6 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
       tjx += k * nx, tjy += k * ny, tjz += k * nz;
       out.phi[l] = phi;
     }
-    out.fx[l] = fx, out.fy[l] = fy, out.fz[l] = fz;
     out.tix[l] = tix, out.tiy[l] = tiy, out.tiz[l] = tiz;
     out.tjx[l] = tjx, out.tjy[l] = tjy, out.tjz[l] = tjz;
     out.sx[l] = s;

@@ -11,13 +11,12 @@ namespace agglo::adhesive {
 
 using jkr::kPi;
 
-// Per-contact history (lab-frame vectors refer to the last evaluation).
+// Per-contact history (lab-frame vectors refer to the last evaluation). 120 B: the forces of
+// the last evaluation are not kept (a breaking contact rebuilds them, scalar_pair.hpp), since
+// at 10^5 grains every byte here is read and written once a step.
 struct ContactState {
   Vec3 ni = Vec3::Zero(), nj = Vec3::Zero();      // contact pointers in the body frames of i, j
   Vec3 xi = Vec3::Zero(), zeta = Vec3::Zero();    // rolling / sliding displacement after correction
-  Vec3 f = Vec3::Zero();                          // conservative force on i (JKR + sliding)
-  // (f, ti, tj: the last evaluation's, for the work done in the step a contact breaks.)
-  Vec3 ti = Vec3::Zero(), tj = Vec3::Zero();      // torques on i and j
   double sx = 0;      // sqrt(contact radius / a0): the Newton variable (warm start)
   double phi = 0;     // twisting angle (rad) after correction
   double fvis = 0;    // viscous normal force (N, repulsive > 0)
@@ -26,9 +25,7 @@ struct ContactState {
   // The pair's particles swapped roles (renumbering): i <-> j, n_c -> -n_c.
   void flip() {
     std::swap(ni, nj);
-    std::swap(ti, tj);
     zeta = -zeta;
-    f = -f;
   }
 };
 

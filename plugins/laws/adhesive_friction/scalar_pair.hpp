@@ -27,6 +27,52 @@ struct BlockSums {
   double connection = 0, rolling = 0, sliding = 0, twisting = 0, viscous = 0;
 };
 
+// q turned back by the rotation velocity Verlet applied over tau: by |w| tau about w, w being
+// the half-step spin the grain still holds.
+inline Quat turned_back(const Quat& q, const Vec3& w, double tau) {
+  const double wn = w.norm();
+  if (wn == 0) return q;
+  const double ha = 0.5 * wn * tau, sa = std::sin(ha) / wn;
+  return Quat(std::cos(ha), -sa * w.x(), -sa * w.y(), -sa * w.z()) * q;
+}
+
+// The conservative force on i and the torques on i and j of pair (i, j)'s last evaluation,
+// rebuilt from its state s and the configuration of that evaluation: this one, with the last
+// drift (tau v) and turn (tau w) undone. The same terms as evaluate_pair's, to round-off.
+// Only a breaking contact needs them: keeping them in ContactState would cost 72 B per
+// contact, read and written every step.
+template <bool Rolling, bool Sliding, bool Twisting>
+PairOut last_forces(const PairConst& c, const ContactState& s, const Particles& p, uint32_t i,
+                    uint32_t j, double tau) {
+  const double ri = p.radius[i], rj = p.radius[j], sum_r = ri + rj;
+  const Vec3 d = (p.pos[i] - tau * p.vel[i]) - (p.pos[j] - tau * p.vel[j]);
+  const double inv_dist = 1 / d.norm();
+  const Vec3 n = d * inv_dist;
+  PairOut o;
+  o.clear();
+  o.f = c.c.force(s.sx * s.sx, s.sx) * n;
+  if constexpr (Rolling || Sliding) {
+    const Vec3 ni = rotate(turned_back(p.orient[i], p.angvel[i], tau), s.ni);
+    const Vec3 nj = rotate(turned_back(p.orient[j], p.angvel[j], tau), s.nj);
+    Vec3 wi = Vec3::Zero(), wj = Vec3::Zero();
+    if constexpr (Rolling) wi = wj = (c.kr * c.c.R) * s.xi;
+    if constexpr (Sliding) {
+      const Vec3 zeta0 = ri * ni - rj * nj + sum_r * n;
+      o.f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * s.zeta;
+      wi += (c.ks * ri) * s.zeta;
+      wj -= (c.ks * rj) * s.zeta;
+    }
+    o.ti = wi.cross(ni);
+    o.tj = wj.cross(nj);
+  }
+  if constexpr (Twisting) {
+    const Vec3 tt = (c.kt * s.phi) * n;
+    o.ti -= tt;
+    o.tj += tt;
+  }
+  return o;
+}
+
 // Evaluates pair k into o (left zero for a pair that is not in contact after the evaluation).
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
 void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& scratch, PairOut& o) {
@@ -73,8 +119,11 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
   } else if (delta < -c.c.delta_c) {
     // Breaking: the stored energy is lost, less the work the contact's last forces did in
     // this step (velocity Verlet applied them for half the step); the viscous force likewise.
-    dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s) -
-             0.5 * tau * (s.f.dot(vrel) + s.ti.dot(p.angvel[i]) + s.tj.dot(p.angvel[j]));
+    dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s);
+    if (tau > 0) {
+      const PairOut last = last_forces<Rolling, Sliding, Twisting>(c, s, p, i, j, tau);
+      dis_c -= 0.5 * tau * (last.f.dot(vrel) + last.ti.dot(p.angvel[i]) + last.tj.dot(p.angvel[j]));
+    }
     if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
     pairs.bonded[k] = 0;
     s = ContactState{};
@@ -194,9 +243,6 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
              0.5 * dt * (f.dot(vrel) + ti.dot(p.angvel[i]) + tj.dot(p.angvel[j]));
   }
   s.sx = sq;
-  s.f = f;
-  s.ti = ti;
-  s.tj = tj;
   s.fvis = fvis;
   o.f = f + fvis * n;
   o.ti = ti;
