@@ -37,31 +37,32 @@ class PartBalance {
   // Part p's wall time in this evaluation (each part from its own thread).
   void record(int p, double seconds) { seconds_[size_t(p)] += seconds; }
 
-  // After an evaluation: every kEvery of them, each cut moves halfway to where the times
-  // measured since the last move, spread evenly over each part's share, would be equal.
+  // After an evaluation: every kEvery of them, each cut moves halfway (but at least one block)
+  // toward where the times measured since the last move, spread evenly over each part's
+  // blocks, would be equal; unless that point lies less than 3/4 of a block away. A one-block
+  // move then gains little or nothing (at half a block it trades one imbalance for its mirror
+  // image), and such moves follow the timing noise, each costing the caller a recomputation of
+  // what depends on the cuts. With few blocks (a small scene) the even split can be a whole
+  // block off, which is up to a fifth of the work: the cuts still reach the best block.
   void rebalance() {
     if (++evals_ < kEvery) return;
     evals_ = 0;
     const size_t parts = seconds_.size();
     double total = 0;
     for (double s : seconds_) total += s;
-    std::vector<double> target(split_);
-    if (total > 0) {
+    if (total > 0 && cut_.size() == parts + 1) {
       size_t p = 0;
       double before = 0;  // time of the parts left of p
       for (size_t q = 1; q < parts; ++q) {
         const double want = total * double(q) / double(parts);
         while (p + 1 < parts && before + seconds_[p] < want) before += seconds_[p++];
-        const double width = split_[p + 1] - split_[p];
-        const double frac = seconds_[p] > 0 ? (want - before) / seconds_[p] : 0.5;
-        target[q] = split_[p] + width * std::clamp(frac, 0.0, 1.0);
+        const double frac = seconds_[p] > 0 ? std::clamp((want - before) / seconds_[p], 0.0, 1.0) : 0.5;
+        const double now = double(cut_[q]);
+        const double target = double(cut_[p]) + frac * double(cut_[p + 1] - cut_[p]);  // in blocks
+        if (std::fabs(target - now) < 0.75) continue;
+        const double step = 0.5 * (target - now);
+        split_[q] = (now + (std::fabs(step) < 1 ? std::copysign(1.0, step) : step)) / double(nb_);
       }
-      // A cut less than a block away from its target stays: such moves follow the noise of
-      // the timings, and each one costs the caller a recomputation of what depends on the cuts.
-      bool far = false;
-      for (size_t q = 1; q < parts; ++q) far = far || std::fabs(target[q] - split_[q]) * double(nb_) >= 1.0;
-      if (far)
-        for (size_t q = 1; q < parts; ++q) split_[q] += 0.5 * (target[q] - split_[q]);
     }
     std::fill(seconds_.begin(), seconds_.end(), 0.0);
   }
@@ -69,8 +70,8 @@ class PartBalance {
  private:
   std::vector<double> split_;    // the cuts as fractions of the blocks (parts + 1 of them)
   std::vector<double> seconds_;  // each part's time since the last move
-  std::vector<size_t> cut_;
-  size_t nb_ = 0;  // the blocks of the last cuts()
+  std::vector<size_t> cut_;      // the cuts of the last cuts() (what the times were measured on)
+  size_t nb_ = 0;                // and its blocks
   int evals_ = 0;
 };
 

@@ -90,3 +90,13 @@ TEST_CASE("part balance does not follow timing noise smaller than a block", "[ba
   const size_t cut = pb.cuts(nb, 2)[1];
   CHECK((cut == 20 || cut == 21));
 }
+
+TEST_CASE("part balance moves a cut by one block when blocks are few", "[balance]") {
+  // 5 blocks, the last one short (a small scene's pair table): the even split gives the first
+  // part 3 blocks (3 units against 1.3); the cut at 2 gives 2 against 2.3.
+  auto cost = [](size_t b) { return b == 4 ? 0.3 : 1.0; };
+  PartBalance pb;
+  REQUIRE(pb.cuts(5, 2)[1] == 3);
+  for (int k = 0; k < 10 * PartBalance::kEvery; ++k) evaluate(pb, pb.cuts(5, 2), cost);
+  CHECK(pb.cuts(5, 2)[1] == 2);
+}
