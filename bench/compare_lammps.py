@@ -40,15 +40,16 @@ def run(cmd, env=None):
     return p.stdout
 
 
-def pinned(args, threads):
+def pinned(args, threads, core=None):
     """Single-thread (single-rank) runs of both codes on the same core: the two vCPUs of this
     machine do not always run at the same speed (one may share its host core)."""
-    return ["taskset", "-c", str(args.pin)] if threads == 1 and args.pin >= 0 and shutil.which("taskset") else []
+    core = args.pin if core is None else core
+    return ["taskset", "-c", str(core)] if threads == 1 and core >= 0 and shutil.which("taskset") else []
 
 
-def agglo_timing(args, file, steps, threads, out_json):
+def agglo_timing(args, file, steps, threads, out_json, core=None):
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_PROC_BIND="close", OMP_WAIT_POLICY="active")
-    cmd = pinned(args, threads) + [args.agglo, "run", "bench/run_agglo.lua", "file=" + file, "steps=%d" % steps,
+    cmd = pinned(args, threads, core) + [args.agglo, "run", "bench/run_agglo.lua", "file=" + file, "steps=%d" % steps,
            "dt=%.17g" % args.dt, "repeat=1", "warmup=%d" % args.warmup,
            "out=" + out_json, "skin=%g" % args.skin, "sort_every=%d" % args.sort_every]
     run(cmd, env)
@@ -97,6 +98,13 @@ def targets(rows, threads):
         if ups:
             out.append("2 threads >= 1.8x agglo's 1 thread: %s (%s)" % (
                 verdict(min(x for _, x in ups) >= 1.8), ", ".join("N=%d: %.2f" % nr for nr in ups)))
+        # The vCPUs' speeds differ (by up to 30 % for agglo's single thread, and which one is
+        # faster changes within minutes): against the faster core's single thread too.
+        best = [(r["n_particles"], min(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)) / cost(r, "agglo", 2))
+                for r in rows if cost(r, "agglo", 1) and cost(r, "agglo_other_core", 1) and cost(r, "agglo", 2)]
+        if best:
+            out.append("2 threads vs the faster core's 1 thread (strict): %s" %
+                       ", ".join("N=%d: %.2f" % nr for nr in best))
         vs = [(r["n_particles"], cost(r, "lammps", 2) / cost(r, "agglo", 2)) for r in rows
               if cost(r, "lammps", 2) and cost(r, "agglo", 2)]
         if vs:
@@ -108,6 +116,11 @@ def targets(rows, threads):
             out.append("cost linear in N, %d thread(s): max/min = %.3f over N = %s: %s (< 1.2)" % (
                 t, max(cs) / min(cs), "/".join(str(r["n_particles"]) for r in rows),
                 verdict(max(cs) / min(cs) < 1.2)))
+    asym = [(r["n_particles"], cost(r, "agglo_other_core", 1) / cost(r, "agglo", 1)) for r in rows
+            if cost(r, "agglo", 1) and cost(r, "agglo_other_core", 1)]
+    if asym:
+        out.append("vCPU asymmetry, agglo 1 thread on the other core / on the pinned core: %s" %
+                   ", ".join("N=%d: %.2f" % nr for nr in asym))
     return out
 
 
@@ -133,6 +146,9 @@ def main(argv=None):
     ap.add_argument("--no-lammps", action="store_true", help="agglo only")
     ap.add_argument("--pin", type=int, default=0,
                     help="core for the 1-thread / 1-rank runs of both codes (-1: not pinned)")
+    ap.add_argument("--other-core", type=int, default=1,
+                    help="also time agglo's single thread on this core (-1: not), to show how far "
+                         "the two vCPUs differ in speed at the time of the run")
     ap.add_argument("--out", default=os.path.join(ROOT, "bench", "results"))
     args = ap.parse_args(argv)
 
@@ -149,7 +165,8 @@ def main(argv=None):
             run([args.agglo, "run", "bench/make_collision.lua", "n=%d" % n, "file=" + file])
         ntot = 2 * n
         steps = max(100, min(args.steps, int(args.work / ntot)))
-        res = {"n_per_aggregate": n, "n_particles": ntot, "steps": steps, "agglo": {}, "lammps": {}}
+        res = {"n_per_aggregate": n, "n_particles": ntot, "steps": steps, "agglo": {}, "lammps": {},
+               "agglo_other_core": {}}
         # The two codes and the thread counts take turns, one run each per round, so that a
         # slow spell of this shared machine hits all of them (the ratios and the speed-ups
         # are then comparable); each keeps its fastest run (noise only adds time).
@@ -160,8 +177,12 @@ def main(argv=None):
                     keep_fastest(res["lammps"], t, r)
                 r = agglo_timing(args, file, steps, t, os.path.join(args.out, "agglo_%d_%d.json" % (n, t)))
                 keep_fastest(res["agglo"], t, r)
+                if t == 1 and args.pin >= 0 and args.other_core >= 0:
+                    r = agglo_timing(args, file, steps, 1, os.path.join(args.out, "agglo_%d_1_other.json" % n),
+                                     core=args.other_core)
+                    keep_fastest(res["agglo_other_core"], 1, r)
         for t in args.threads:
-            for code in ("lammps", "agglo"):
+            for code in ("lammps", "agglo", "agglo_other_core"):
                 if t in res[code]:
                     r = res[code][t]
                     print("N = %6d  %-6s %d thread(s)/rank(s): %.4g us/particle-step (runs: %s; load %.1f)" % (
