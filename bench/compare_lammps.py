@@ -116,6 +116,11 @@ def targets(rows, threads):
             out.append("cost linear in N, %d thread(s): max/min = %.3f over N = %s: %s (< 1.2)" % (
                 t, max(cs) / min(cs), "/".join(str(r["n_particles"]) for r in rows),
                 verdict(max(cs) / min(cs) < 1.2)))
+    both = [min(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)) for r in rows
+            if cost(r, "agglo", 1) and cost(r, "agglo_other_core", 1)]
+    if len(both) > 1 and len(both) == len(rows):
+        out.append("cost linear in N, 1 thread on each size's faster core: max/min = %.3f: %s (< 1.2)" % (
+            max(both) / min(both), verdict(max(both) / min(both) < 1.2)))
     asym = [(r["n_particles"], cost(r, "agglo_other_core", 1) / cost(r, "agglo", 1)) for r in rows
             if cost(r, "agglo", 1) and cost(r, "agglo_other_core", 1)]
     if asym:
