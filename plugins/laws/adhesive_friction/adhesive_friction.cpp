@@ -108,14 +108,21 @@ class AdhesiveFriction final : public Engine {
     const auto& pairs = sim.scene.pairs;
     const auto& p = sim.scene.particles;
     auto& st = const_cast<PairList&>(pairs).state<ContactState>(kKey);
+    // The state describes the last evaluation: its configuration is this one, unless a step
+    // has begun since (then its drift and turn are undone).
+    const double tau = begun_ && evaluated_ ? sim.scene.dt : 0.0;
     double un = 0, ur = 0, us = 0, ut = 0;
     for (size_t k = 0; k < pairs.size(); ++k) {
       if (!pairs.bonded[k]) continue;
       const ContactState& s = st[k];
-      const PairConst c = consts(p.radius[pairs.first[k]], p.radius[pairs.second[k]]);
+      const uint32_t i = pairs.first[k], j = pairs.second[k];
+      const PairConst c = consts(p.radius[i], p.radius[j]);
       un += c.c.energy(s.sx * s.sx);
-      if (rolling_) ur += 0.5 * c.kr * s.xi.squaredNorm();
-      if (sliding_) us += 0.5 * c.ks * s.zeta.squaredNorm();
+      if (rolling_ || sliding_) {
+        const Geometry g = last_geometry<true, true>(c, s, p, i, j, tau);
+        if (rolling_) ur += 0.5 * c.kr * g.xi.squaredNorm();
+        if (sliding_) us += 0.5 * c.ks * g.zeta.squaredNorm();
+      }
       if (twisting_) ut += 0.5 * c.kt * s.phi * s.phi;
     }
     e.book(ch_stored_n_, un);
@@ -290,9 +297,9 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
       __builtin_prefetch(&p.orient[jn]);
       if constexpr (Viscous) __builtin_prefetch(&p.prev_force[jn]), __builtin_prefetch(&p.mass[jn]);
       __builtin_prefetch(&p.force[jn], 1), __builtin_prefetch(&p.torque[jn], 1);
-      // The contact states come in order, but at 120 B each they outrun the hardware prefetcher.
+      // The contact states come in order, but at 72 B each they outrun the hardware prefetcher.
       const char* sn = reinterpret_cast<const char*>(&st[kn]);
-      __builtin_prefetch(sn), __builtin_prefetch(sn + 64), __builtin_prefetch(sn + sizeof(ContactState) - 1);
+      __builtin_prefetch(sn), __builtin_prefetch(sn + sizeof(ContactState) - 1);
     }
     in.bonded[l] = 1;
     const Vec3 d = p.pos[i] - p.pos[j], v = p.vel[i] - p.vel[j];
@@ -312,8 +319,9 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     in.njx[l] = s.nj.x(), in.njy[l] = s.nj.y(), in.njz[l] = s.nj.z();
     in.sx[l] = s.sx, in.phi[l] = s.phi, in.fvis[l] = s.fvis;
     if constexpr (Corrections) {
-      in.xix0[l] = s.xi.x(), in.xiy0[l] = s.xi.y(), in.xiz0[l] = s.xi.z();
-      in.zx0[l] = s.zeta.x(), in.zy0[l] = s.zeta.y(), in.zz0[l] = s.zeta.z();
+      const Vec3 &wi = p.angvel[i], &wj = p.angvel[j];
+      in.wix[l] = wi.x(), in.wiy[l] = wi.y(), in.wiz[l] = wi.z();
+      in.wjx[l] = wj.x(), in.wjy[l] = wj.y(), in.wjz[l] = wj.z();
     }
   }
   // Padding: lanes that are not bonded (never ok), with harmless finite values.
@@ -324,7 +332,7 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
   for (double* f : zero) std::fill(f + lanes, f + kBatch, 0.0);
   for (double* f : {in.dx, in.qiw, in.qjw, in.sx}) std::fill(f + lanes, f + kBatch, 1.0);
   if constexpr (Corrections)
-    for (double* f : {in.xix0, in.xiy0, in.xiz0, in.zx0, in.zy0, in.zz0}) std::fill(f + lanes, f + kBatch, 0.0);
+    for (double* f : {in.wix, in.wiy, in.wiz, in.wjx, in.wjy, in.wjz}) std::fill(f + lanes, f + kBatch, 0.0);
 }
 
 // An ok lane's results into the contact's state (and its pointers if a correction moved them)
@@ -335,8 +343,6 @@ template <bool Rolling, bool Sliding, bool Twisting, bool Corrections>
     s.ni = Vec3(b.nix[l], b.niy[l], b.niz[l]);
     s.nj = Vec3(b.njx[l], b.njy[l], b.njz[l]);
   }
-  if constexpr (Rolling) s.xi = Vec3(b.xix[l], b.xiy[l], b.xiz[l]);
-  if constexpr (Sliding) s.zeta = Vec3(b.zx[l], b.zy[l], b.zz[l]);
   if constexpr (Twisting) s.phi = b.phi[l];
   s.sx = b.sx[l];
   s.fvis = b.fvis[l];

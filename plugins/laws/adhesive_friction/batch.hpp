@@ -31,14 +31,13 @@ struct BatchIn {
   alignas(64) double njx[kBatch], njy[kBatch], njz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];  // warm start, twist, viscous force
   alignas(64) double bonded[kBatch];                          // 1: bonded before this evaluation
-  // Corrections only: the spring displacements of the last evaluation (slip work).
-  alignas(64) double xix0[kBatch], xiy0[kBatch], xiz0[kBatch], zx0[kBatch], zy0[kBatch], zz0[kBatch];
+  // Corrections only: each grain's spin, to undo the last turn (the springs of the last
+  // evaluation, for the slip work).
+  alignas(64) double wix[kBatch], wiy[kBatch], wiz[kBatch], wjx[kBatch], wjy[kBatch], wjz[kBatch];
 };
 
 // Per-lane results (meaningful where ok[l] != 0).
 struct BatchOut {
-  alignas(64) double xix[kBatch], xiy[kBatch], xiz[kBatch];
-  alignas(64) double zx[kBatch], zy[kBatch], zz[kBatch];
   alignas(64) double tix[kBatch], tiy[kBatch], tiz[kBatch], tjx[kBatch], tjy[kBatch], tjz[kBatch];
   alignas(64) double sx[kBatch], phi[kBatch], fvis[kBatch];
   alignas(64) double ftx[kBatch], fty[kBatch], ftz[kBatch];  // total force on i (with viscous)
@@ -94,6 +93,22 @@ struct V3 {
 [[gnu::always_inline]] inline V3 tangential(const V3& v, const V3& n) { return v - dot(v, n) * n; }
 
 [[gnu::always_inline]] inline V3 unit(const V3& v) { return (1 / __builtin_sqrt(dot(v, v))) * v; }
+[[gnu::always_inline]] inline V3 cross(const V3& a, const V3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+// Whether the turn |w| tau is small enough (< 0.02 rad, as velocity Verlet's series) for
+// turned_back's series to be exact to round-off.
+[[gnu::always_inline]] inline bool small_turn(const V3& w, double tau) { return dot(w, w) * tau * tau < 4e-4; }
+// v turned back by |w| tau about w: v - sin(t)/|w| (w x v) + (1 - cos t)/|w|^2 w x (w x v),
+// t = |w| tau, the two ratios by their series (no division, and w = 0 needs no test).
+[[gnu::always_inline]] inline V3 turned_back(const V3& v, const V3& w, double tau) {
+  const double t2 = dot(w, w) * tau * tau;
+  const double s1 = tau * (1 - t2 / 6 * (1 - t2 / 20 * (1 - t2 / 42)));
+  const double c1 = 0.5 * tau * tau * (1 - t2 / 12 * (1 - t2 / 30 * (1 - t2 / 56)));
+  const V3 wv = cross(w, v);
+  return v - s1 * wv + c1 * cross(w, wv);
+}
 // m ? u : v, component by component (a struct-valued ?: stops the vectorisation).
 [[gnu::always_inline]] inline V3 pick(bool m, const V3& u, const V3& v) {
   return {m ? u.x : v.x, m ? u.y : v.y, m ? u.z : v.z};
@@ -257,9 +272,17 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
         out.slip[l] = ok & !within ? 1.0 : 0.0;
         ok = ok & within;
       } else {
-        // Slip work: the mean spring force over the step times the slip (second order).
+        // Slip work: the mean spring force over the step times the slip (second order). The
+        // springs of the last evaluation from its configuration: the drift and the turns of
+        // velocity Verlet's last step undone (scalar_pair.hpp, last_geometry). A turn too large
+        // for the series is left to the scalar code.
         const V3 zeta_raw = tangential(sliding0(c, n, ni0, nj0), n), xi_raw = c.R * (ni0 + nj0);
-        const V3 xi_prev{in.xix0[l], in.xiy0[l], in.xiz0[l]}, zeta_prev{in.zx0[l], in.zy0[l], in.zz0[l]};
+        const V3 wi{in.wix[l], in.wiy[l], in.wiz[l]}, wj{in.wjx[l], in.wjy[l], in.wjz[l]};
+        ok = ok & small_turn(wi, c.tau) & small_turn(wj, c.tau);
+        const V3 n_last = unit({dx - c.tau * vx, dy - c.tau * vy, dz - c.tau * vz});
+        const V3 ni_last = turned_back(ni0, wi, c.tau), nj_last = turned_back(nj0, wj, c.tau);
+        const V3 xi_prev = c.R * (ni_last + nj_last);
+        const V3 zeta_prev = tangential(sliding0(c, n_last, ni_last, nj_last), n_last);
         if constexpr (Rolling) dis_r += ok & moved ? 0.5 * c.kr * dot(xi_prev + xi, xi_raw - xi) : 0.0;
         if constexpr (Sliding) dis_s += ok & moved ? 0.5 * c.ks * dot(zeta_prev + zeta, zeta_raw - zeta) : 0.0;
         // The new body-frame pointers (conjugate rotations).
@@ -269,8 +292,6 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
         out.njx[l] = bj.x, out.njy[l] = bj.y, out.njz[l] = bj.z;
         out.moved[l] = moved ? 1.0 : 0.0;
       }
-      if constexpr (Sliding) out.zx[l] = zeta.x, out.zy[l] = zeta.y, out.zz[l] = zeta.z;
-      if constexpr (Rolling) out.xix[l] = xi.x, out.xiy[l] = xi.y, out.xiz[l] = xi.z;
       // Forces and torques: f -= exact gradient of U_s = k_s |zeta|^2 / 2;
       // t_i = (k_r R xi + k_s r zeta) x n_i, t_j = (k_r R xi - k_s r zeta) x n_j.
       const double g = Sliding ? c.ks * (c.sum_r - dot(z0, n)) * inv_dist : 0.0;

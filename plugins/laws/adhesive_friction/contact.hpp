@@ -11,22 +11,21 @@ namespace agglo::adhesive {
 
 using jkr::kPi;
 
-// Per-contact history (lab-frame vectors refer to the last evaluation). 120 B: the forces of
-// the last evaluation are not kept (a breaking contact rebuilds them, scalar_pair.hpp), since
-// at 10^5 grains every byte here is read and written once a step.
+// Per-contact history (lab-frame vectors refer to the last evaluation). 72 B, since at 10^5
+// grains every byte here is read and written once a step: what the configuration determines
+// is not kept. The last evaluation's forces and its rolling and sliding displacements
+// xi = R (n_i + n_j) and zeta (the tangential part of r_i n_i - r_j n_j + (r_i + r_j) n) are
+// rebuilt from the pointers and that evaluation's configuration where they are needed: when a
+// contact breaks, when a spring yields (its slip work) and when the energy is measured
+// (scalar_pair.hpp, last_geometry; batch.hpp for the vectorised corrections).
 struct ContactState {
   Vec3 ni = Vec3::Zero(), nj = Vec3::Zero();      // contact pointers in the body frames of i, j
-  Vec3 xi = Vec3::Zero(), zeta = Vec3::Zero();    // rolling / sliding displacement after correction
   double sx = 0;      // sqrt(contact radius / a0): the Newton variable (warm start)
   double phi = 0;     // twisting angle (rad) after correction
   double fvis = 0;    // viscous normal force (N, repulsive > 0)
-  // The stored energy U_n + U_r + U_s + U_t is recomputed from x, xi, zeta, phi where needed
-  // (contact breaking, measure_energy): no per-step booking.
-  // The pair's particles swapped roles (renumbering): i <-> j, n_c -> -n_c.
-  void flip() {
-    std::swap(ni, nj);
-    zeta = -zeta;
-  }
+  // The pair's particles swapped roles (renumbering): i <-> j (n_c, and with it zeta, then
+  // change sign when they are next computed; phi keeps its sign).
+  void flip() { std::swap(ni, nj); }
 };
 
 // What one pair contributes this evaluation: the total force on i (on j: minus it) and the
@@ -79,13 +78,13 @@ struct Material {
 // v / |v| with one division (Eigen's normalized() divides each component).
 [[gnu::always_inline]] inline Vec3 unit(const Vec3& v) { return v * (1 / std::sqrt(v.squaredNorm())); }
 
-// Stored energy of a contact from its state: U_n(x) + k_r |xi|^2/2 + k_s |zeta|^2/2 + k_t phi^2/2
-// (the enabled springs only).
+// Stored energy of a contact: U_n(x) + k_r |xi|^2/2 + k_s |zeta|^2/2 + k_t phi^2/2 (the
+// enabled springs only), for x = sx^2 and the displacements xi, zeta of the same evaluation.
 template <bool Rolling, bool Sliding, bool Twisting>
-inline double stored_energy(const PairConst& c, const ContactState& s) {
+inline double stored_energy(const PairConst& c, const ContactState& s, const Vec3& xi, const Vec3& zeta) {
   double u = c.c.energy(s.sx * s.sx);
-  if constexpr (Rolling) u += 0.5 * c.kr * s.xi.squaredNorm();
-  if constexpr (Sliding) u += 0.5 * c.ks * s.zeta.squaredNorm();
+  if constexpr (Rolling) u += 0.5 * c.kr * xi.squaredNorm();
+  if constexpr (Sliding) u += 0.5 * c.ks * zeta.squaredNorm();
   if constexpr (Twisting) u += 0.5 * c.kt * s.phi * s.phi;
   return u;
 }

@@ -36,37 +36,60 @@ inline Quat turned_back(const Quat& q, const Vec3& w, double tau) {
   return Quat(std::cos(ha), -sa * w.x(), -sa * w.y(), -sa * w.z()) * q;
 }
 
-// The conservative force on i and the torques on i and j of pair (i, j)'s last evaluation,
-// rebuilt from its state s and the configuration of that evaluation: this one, with the last
-// drift (tau v) and turn (tau w) undone. The same terms as evaluate_pair's, to round-off.
-// Only a breaking contact needs them: keeping them in ContactState would cost 72 B per
-// contact, read and written every step.
-template <bool Rolling, bool Sliding, bool Twisting>
-PairOut last_forces(const PairConst& c, const ContactState& s, const Particles& p, uint32_t i,
-                    uint32_t j, double tau) {
-  const double ri = p.radius[i], rj = p.radius[j], sum_r = ri + rj;
+// A bonded contact's geometry in the configuration of its last evaluation: this one with
+// velocity Verlet's last drift (tau v) and turn (|w| tau about w) undone, v and w being the
+// half-step velocities the grains still hold (tau = 0: this configuration). ContactState
+// keeps only what the configuration does not determine; this rebuilds the rest.
+struct Geometry {
+  double ri, rj, sum_r, inv_dist;
+  Vec3 n;              // unit vector from j to i
+  Vec3 ni, nj;         // lab-frame pointers (rolling or sliding only)
+  Vec3 xi, zeta;       // rolling and sliding displacements (zero for a disabled spring)
+  Vec3 zeta0;          // zeta before its projection onto the tangent plane
+};
+template <bool Rolling, bool Sliding>
+Geometry last_geometry(const PairConst& c, const ContactState& s, const Particles& p, uint32_t i,
+                       uint32_t j, double tau) {
+  Geometry g;
+  g.ri = p.radius[i], g.rj = p.radius[j], g.sum_r = g.ri + g.rj;
   const Vec3 d = (p.pos[i] - tau * p.vel[i]) - (p.pos[j] - tau * p.vel[j]);
-  const double inv_dist = 1 / d.norm();
-  const Vec3 n = d * inv_dist;
+  g.inv_dist = 1 / d.norm();
+  g.n = d * g.inv_dist;
+  g.xi = g.zeta = g.zeta0 = Vec3::Zero();
+  if constexpr (Rolling || Sliding) {
+    g.ni = rotate(turned_back(p.orient[i], p.angvel[i], tau), s.ni);
+    g.nj = rotate(turned_back(p.orient[j], p.angvel[j], tau), s.nj);
+    if constexpr (Rolling) g.xi = c.c.R * (g.ni + g.nj);
+    if constexpr (Sliding) {
+      g.zeta0 = g.ri * g.ni - g.rj * g.nj + g.sum_r * g.n;
+      g.zeta = g.zeta0 - g.zeta0.dot(g.n) * g.n;
+    }
+  }
+  return g;
+}
+
+// The conservative force on i and the torques on i and j of a contact with state s in geometry
+// g: the same terms as evaluate_pair's. Only a breaking contact needs those of its last
+// evaluation: keeping them in ContactState would cost 72 B per contact, read and written
+// every step.
+template <bool Rolling, bool Sliding, bool Twisting>
+PairOut spring_forces(const PairConst& c, const ContactState& s, const Geometry& g) {
   PairOut o;
   o.clear();
-  o.f = c.c.force(s.sx * s.sx, s.sx) * n;
+  o.f = c.c.force(s.sx * s.sx, s.sx) * g.n;
   if constexpr (Rolling || Sliding) {
-    const Vec3 ni = rotate(turned_back(p.orient[i], p.angvel[i], tau), s.ni);
-    const Vec3 nj = rotate(turned_back(p.orient[j], p.angvel[j], tau), s.nj);
     Vec3 wi = Vec3::Zero(), wj = Vec3::Zero();
-    if constexpr (Rolling) wi = wj = (c.kr * c.c.R) * s.xi;
+    if constexpr (Rolling) wi = wj = (c.kr * c.c.R) * g.xi;
     if constexpr (Sliding) {
-      const Vec3 zeta0 = ri * ni - rj * nj + sum_r * n;
-      o.f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * s.zeta;
-      wi += (c.ks * ri) * s.zeta;
-      wj -= (c.ks * rj) * s.zeta;
+      o.f -= (c.ks * (g.sum_r - g.zeta0.dot(g.n)) * g.inv_dist) * g.zeta;
+      wi += (c.ks * g.ri) * g.zeta;
+      wj -= (c.ks * g.rj) * g.zeta;
     }
-    o.ti = wi.cross(ni);
-    o.tj = wj.cross(nj);
+    o.ti = wi.cross(g.ni);
+    o.tj = wj.cross(g.nj);
   }
   if constexpr (Twisting) {
-    const Vec3 tt = (c.kt * s.phi) * n;
+    const Vec3 tt = (c.kt * s.phi) * g.n;
     o.ti -= tt;
     o.tj += tt;
   }
@@ -119,10 +142,11 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
   } else if (delta < -c.c.delta_c) {
     // Breaking: the stored energy is lost, less the work the contact's last forces did in
     // this step (velocity Verlet applied them for half the step); the viscous force likewise.
-    dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s);
+    const Geometry last = last_geometry<Rolling, Sliding>(c, s, p, i, j, tau);
+    dis_c += stored_energy<Rolling, Sliding, Twisting>(c, s, last.xi, last.zeta);
     if (tau > 0) {
-      const PairOut last = last_forces<Rolling, Sliding, Twisting>(c, s, p, i, j, tau);
-      dis_c -= 0.5 * tau * (last.f.dot(vrel) + last.ti.dot(p.angvel[i]) + last.tj.dot(p.angvel[j]));
+      const PairOut f = spring_forces<Rolling, Sliding, Twisting>(c, s, last);
+      dis_c -= 0.5 * tau * (f.f.dot(vrel) + f.ti.dot(p.angvel[i]) + f.tj.dot(p.angvel[j]));
     }
     if constexpr (Viscous) dis_v += 0.5 * tau * s.fvis * (-n.dot(vrel));
     pairs.bonded[k] = 0;
@@ -143,6 +167,7 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
     dis_v += 0.5 * (created ? (first_eval ? 0.0 : dt) : tau) * ((created ? 0.0 : s.fvis) + fvis) * rate_half;
   }
   Vec3 f = fjkr * n, ti = Vec3::Zero(), tj = Vec3::Zero();
+  Vec3 xi_now = Vec3::Zero(), zeta_now = Vec3::Zero();  // the springs after this evaluation
 
   if constexpr (Rolling || Sliding) {
     // The body-frame pointers are unit vectors and a unit quaternion keeps lengths (to
@@ -192,7 +217,11 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
       }
       if (!again) break;
     }
+    // The springs of the last evaluation, for the slip work (from the pointers before they
+    // move). A contact created now has no earlier springs: its pointers start at rest.
+    Geometry last;
     if (moved) {
+      last = last_geometry<Rolling, Sliding>(c, s, p, i, j, created ? 0.0 : tau);
       s.ni = rotate(p.orient[i].conjugate(), ni);
       s.nj = rotate(p.orient[j].conjugate(), nj);
     }
@@ -202,21 +231,21 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
     if constexpr (Rolling) {
       const Vec3 xi = moved ? Vec3(R * (ni + nj)) : xi_raw;
       // Slip work: mean spring force over the step times the slip (second order).
-      if (moved) dis_r += 0.5 * c.kr * (s.xi + xi).dot(xi_raw - xi);
+      if (moved) dis_r += 0.5 * c.kr * (last.xi + xi).dot(xi_raw - xi);
       wi = (c.kr * R) * xi;
       wj = wi;
-      s.xi = xi;
+      xi_now = xi;
     }
     if constexpr (Sliding) {
       // Unless a correction moved the pointers, the raw displacement is the final one.
       Vec3 zeta0 = zeta0_raw;
       const Vec3 zeta = moved ? sliding_disp(ni, nj, &zeta0) : zeta_raw;
-      if (moved) dis_s += 0.5 * c.ks * (s.zeta + zeta).dot(zeta_raw - zeta);
+      if (moved) dis_s += 0.5 * c.ks * (last.zeta + zeta).dot(zeta_raw - zeta);
       // Exact gradient of U_s = k_s |zeta|^2 / 2: conserves angular momentum.
       f -= (c.ks * (sum_r - zeta0.dot(n)) * inv_dist) * zeta;
       wi += (c.ks * ri) * zeta;
       wj -= (c.ks * rj) * zeta;
-      s.zeta = zeta;
+      zeta_now = zeta;
     }
     ti = wi.cross(ni);
     tj = wj.cross(nj);
@@ -239,7 +268,7 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
     // Connection: -U of the new contact, less the work its forces did in this step (half a
     // step at the end-of-step force). Nominal mean: -U_n(0) = +0.8466 F_c delta_c.
     s.sx = sq;
-    dis_c += -stored_energy<Rolling, Sliding, Twisting>(c, s) -
+    dis_c += -stored_energy<Rolling, Sliding, Twisting>(c, s, xi_now, zeta_now) -
              0.5 * dt * (f.dot(vrel) + ti.dot(p.angvel[i]) + tj.dot(p.angvel[j]));
   }
   s.sx = sq;
