@@ -1,3 +1,12 @@
+# The two vCPUs' speeds and their cache-line hand-off, right now (compare_lammps.py runs it
+# around every round; no dependencies).
+add_executable(agglo_core_speed micro/core_speed.cpp)
+find_package(Threads REQUIRED)
+target_link_libraries(agglo_core_speed PRIVATE Threads::Threads)
+# Separate multiplies and adds (no FMA contraction): the variant whose time differed most
+# between the two vCPUs when they did.
+target_compile_options(agglo_core_speed PRIVATE -ffp-contract=off)
+
 # Micro-benchmarks of the hot parts (Google Benchmark; optional: Debian libbenchmark-dev).
 #   build/bench/agglo_micro [--benchmark_filter=...]
 find_package(benchmark QUIET)

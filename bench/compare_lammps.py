@@ -70,12 +70,31 @@ def lammps_timing(args, file, steps, ranks, out_json):
     return r
 
 
+def core_probe(args):
+    """The vCPUs' state right now (bench/micro/core_speed.cpp): each one's time for a chain of
+    dependent arithmetic, and a cache line's hand-off between them; None if not built."""
+    probe = os.path.join(os.path.dirname(os.path.abspath(args.agglo)), "bench", "agglo_core_speed")
+    if not os.path.exists(probe):
+        return None
+    return json.loads(run([probe]))
+
+
 def keep_fastest(results, t, r):
     """Keeps the fastest of the runs for t threads, with every run's cost in all_runs."""
     runs = results.get(t, {}).get("all_runs", []) + [r["seconds_per_particle_step"]]
     if t not in results or r["seconds_per_particle_step"] < results[t]["seconds_per_particle_step"]:
         results[t] = r
     results[t]["all_runs"] = runs
+
+
+def probe_text(p):
+    chain = p["chain_ns"]
+    text = "chain ns %s" % "/".join("%.2f" % c for c in chain)
+    if len(chain) > 1:
+        text += " (core 1 / core 0 %.2f)" % (chain[1] / chain[0])
+    if "handoff_ns" in p:
+        text += ", hand-off %.0f ns" % p["handoff_ns"]
+    return text
 
 
 def targets(rows, threads):
@@ -126,6 +145,12 @@ def targets(rows, threads):
     if asym:
         out.append("vCPU asymmetry, agglo 1 thread on the other core / on the pinned core: %s" %
                    ", ".join("N=%d: %.2f" % nr for nr in asym))
+    probes = [(r["n_particles"], r["core_probes"]) for r in rows if r.get("core_probes")]
+    if probes and len(probes[0][1][0]["chain_ns"]) > 1:
+        out.append("vCPU probe before each round, chain time core 1 / core 0: %s" % ", ".join(
+            "N=%d: %s" % (n, "/".join("%.2f" % (p["chain_ns"][1] / p["chain_ns"][0]) for p in ps)) for n, ps in probes))
+        out.append("vCPU probe, cache-line hand-off (ns): %s" % ", ".join(
+            "N=%d: %s" % (n, "/".join("%.0f" % p.get("handoff_ns", 0) for p in ps)) for n, ps in probes))
     return out
 
 
@@ -171,11 +196,14 @@ def main(argv=None):
         ntot = 2 * n
         steps = max(100, min(args.steps, int(args.work / ntot)))
         res = {"n_per_aggregate": n, "n_particles": ntot, "steps": steps, "agglo": {}, "lammps": {},
-               "agglo_other_core": {}}
+               "agglo_other_core": {}, "core_probes": []}
         # The two codes and the thread counts take turns, one run each per round, so that a
         # slow spell of this shared machine hits all of them (the ratios and the speed-ups
         # are then comparable); each keeps its fastest run (noise only adds time).
         for k in range(args.repeat):
+            probe = core_probe(args)
+            if probe:
+                res["core_probes"].append(probe)
             for t in args.threads:
                 if not args.no_lammps:
                     r = lammps_timing(args, file, steps, t, os.path.join(args.out, "lammps_%d_%d.json" % (n, t)))
@@ -193,6 +221,8 @@ def main(argv=None):
                     print("N = %6d  %-6s %d thread(s)/rank(s): %.4g us/particle-step (runs: %s; load %.1f)" % (
                         ntot, code, t, 1e6 * r["seconds_per_particle_step"],
                         " ".join("%.4g" % (1e6 * x) for x in r["all_runs"]), os.getloadavg()[0]), flush=True)
+        if res["core_probes"]:
+            print("N = %6d  vCPUs before each round: %s" % (ntot, "; ".join(probe_text(p) for p in res["core_probes"])))
         rows.append(res)
 
     # Table.
