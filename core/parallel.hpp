@@ -1,28 +1,53 @@
 #pragma once
-// Whether a loop should start threads. Entering an OpenMP region costs a system call here
-// even when the team has one thread (libgomp wakes its barrier's waiters unconditionally:
-// about 1.3 us on this machine, bench/micro/machine.cpp), which is several per cent of a step
-// of a small scene; so loops too short to gain, or run with one thread, skip the region
-// (an `if` clause would not: a region with if(false) still ends with that call).
-#include <omp.h>
+// The per-step loops over particles and pairs, split into equal consecutive pieces over the
+// threads of core/thread_team.hpp. Whether a loop should use threads at all: handing out
+// work costs about 0.5 us here, more than a short loop gains.
+#include <algorithm>
+
+#include "core/thread_team.hpp"
 
 namespace agglo {
 
 inline bool worth_threads(long items, long min_items) {
-  return items > min_items && omp_get_max_threads() > 1;
+  return items > min_items && ThreadTeam::threads() > 1;
 }
 
-// body(i) for i in [0, n): split statically over the threads when worth_threads(n, min_items),
-// else a plain loop. For bodies whose iterations are independent (the result does not depend
-// on the split).
+// The start of piece `part` of `parts` equal pieces of [0, n) (piece p is [at(p), at(p + 1))).
+inline long piece_start(long n, int parts, int part) { return long((__int128)n * part / parts); }
+
+// body(begin, end) for consecutive pieces of [0, n), one per thread when worth_threads(n,
+// min_items), else once for all of it. Returns the number of pieces: piece p is the one
+// body saw as the p-th (bodies that reduce keep a partial result per piece).
+template <class Body>
+int parallel_pieces(long n, long min_items, const Body& body) {
+  if (!worth_threads(n, min_items)) {
+    body(0, 0L, n);
+    return 1;
+  }
+  const int parts = ThreadTeam::threads();
+  ThreadTeam::instance().run(parts, [&](int p) { body(p, piece_start(n, parts, p), piece_start(n, parts, p + 1)); });
+  return parts;
+}
+
+// body(i) for i in [0, n), in pieces as above. For bodies whose iterations are independent
+// (the result does not depend on the split).
 template <class Body>
 void parallel_for(long n, long min_items, const Body& body) {
-  if (worth_threads(n, min_items)) {
-#pragma omp parallel for schedule(static)
-    for (long i = 0; i < n; ++i) body(i);
-  } else {
-    for (long i = 0; i < n; ++i) body(i);
-  }
+  parallel_pieces(n, min_items, [&](int, long begin, long end) {
+    for (long i = begin; i < end; ++i) body(i);
+  });
+}
+
+// The largest body(i) over [0, n) (at least `floor`), in pieces as above.
+template <class Body>
+double parallel_max(long n, long min_items, double floor, const Body& body) {
+  double best[ThreadTeam::kMaxThreads];
+  const int used = parallel_pieces(n, min_items, [&](int p, long begin, long end) {
+    double m = floor;
+    for (long i = begin; i < end; ++i) m = std::max(m, body(i));
+    best[p] = m;
+  });
+  return *std::max_element(best, best + used);
 }
 
 }  // namespace agglo

@@ -86,14 +86,9 @@ void Simulation::clear_forces(bool keep_previous) {
     p.force[size_t(i)].setZero();
     p.torque[size_t(i)].setZero();
   };
-  // Split like the engines' static particle loops, so that each thread clears the forces it
-  // will accumulate (no cache lines moved between cores); a serial fill below that size.
-  if (worth_threads(n, 1024)) {
-#pragma omp parallel for schedule(static)
-    for (long i = 0; i < n; ++i) clear(i);
-  } else {
-    for (long i = 0; i < n; ++i) clear(i);
-  }
+  // Split like the engines' particle loops, so that each thread clears the forces it will
+  // accumulate (no cache lines moved between cores); a serial fill below that size.
+  parallel_for(n, 1024, clear);
 }
 
 void Simulation::step() {

@@ -27,7 +27,7 @@
 #include <cstring>
 #include <limits>
 #include <numeric>
-#include <omp.h>
+#include <atomic>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
@@ -88,14 +88,7 @@ class LinkedCells final : public Engine {
                    dz = x[3 * i + 2] - r[3 * i + 2];
       return dx * dx + dy * dy + dz * dz;
     };
-    double worst = 0;
-    if (worth_threads(n, kParallelMin)) {
-#pragma omp parallel for schedule(static) reduction(max : worst)
-      for (long i = 0; i < n; ++i) worst = std::max(worst, moved2(i));
-    } else {
-      for (long i = 0; i < n; ++i) worst = std::max(worst, moved2(i));
-    }
-    return worst > limit;
+    return parallel_max(n, kParallelMin, 0.0, moved2) > limit;
   }
 
   void rebuild(Simulation& sim) {
@@ -196,12 +189,12 @@ class LinkedCells final : public Engine {
 
     // 4. Half-shell search, column by column: each cell against its own particles, the next
     // cell of its column, and the cells z-1 .. z+1 of the 4 neighbour columns.
-    const int threads = n > size_t(kParallelMin) ? omp_get_max_threads() : 1;
+    const int threads = n > size_t(kParallelMin) ? ThreadTeam::threads() : 1;
     found_.resize(size_t(threads));
     const uint64_t dy1 = uint64_t(1) << kBits, dx1 = uint64_t(1) << (2 * kBits);
     const uint64_t column[4] = {dy1, dx1 - dy1, dx1, dx1 + dy1};  // in cell-key units
-    // (The loop over columns is a worksharing loop: called inside a region, the threads share
-    // it; called alone, one thread runs all of it.)
+    // (The threads take the columns in chunks of 64 as they come.)
+    std::atomic<long> next_column{0};
     auto search = [&](int thread) {
       // Pairs found, as positions in cell order (mapped to particles at the end).
       auto& mine = found_[size_t(thread)];
@@ -229,8 +222,8 @@ class LinkedCells final : public Engine {
           cnt += size_t(dx * dx + dy * dy + dz * dz <= cut * cut);
         }
       };
-#pragma omp for schedule(dynamic, 64)
-      for (long col = 0; col < ncol; ++col) {
+      for (long from = 0; (from = next_column.fetch_add(64, std::memory_order_relaxed)) < ncol;)
+      for (long col = from; col < std::min(ncol, from + 64); ++col) {
         // A cursor per neighbour column, at its first cell. Keys beyond a column's last cell
         // belong to later columns and are larger than any key of it: they stop the cursors.
         size_t cursor[4];
@@ -269,12 +262,7 @@ class LinkedCells final : public Engine {
         pr = {std::min(i, j), std::max(i, j)};
       }
     };
-    if (threads > 1) {
-#pragma omp parallel num_threads(threads)
-      search(omp_get_thread_num());
-    } else {
-      search(0);
-    }
+    ThreadTeam::instance().run(threads, search);
 
     // 5. Counting sort by first, then by second within each first (short runs).
     size_t m = 0;

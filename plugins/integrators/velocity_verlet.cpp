@@ -17,8 +17,6 @@ namespace {
 
 // Below this many particles a parallel loop costs more in thread wake-ups than it saves.
 constexpr long kParallelMin = 1024;
-// Particles per piece of a parallel loop.
-constexpr long kChunk = 256;
 
 // Particles [begin, end): half kick (two, the previous step's closing one first, if
 // ClosingKick), drift, and the orientation update for turns of less than 0.02 rad (larger ones
@@ -105,13 +103,10 @@ class VelocityVerlet final : public Engine {
                                p.orient[0].coeffs().data(), p.force[0].data(), p.torque[0].data(),
                                p.mass.data(), p.inertia.data());
     };
+    long turns[ThreadTeam::kMaxThreads];
+    const int pieces = parallel_pieces(n, kParallelMin, [&](int k, long b, long e) { turns[k] = piece(b, e); });
     long large_turns = 0;
-    if (worth_threads(n, kParallelMin)) {
-#pragma omp parallel for schedule(static) reduction(+ : large_turns)
-      for (long b = 0; b < n; b += kChunk) large_turns += piece(b, std::min(n, b + kChunk));
-    } else {
-      large_turns = piece(0, n);
-    }
+    for (int k = 0; k < pieces; ++k) large_turns += turns[k];
     if (large_turns == 0) return;
     // The rare large turns, exactly.
     for (long i = 0; i < n; ++i) {
@@ -160,12 +155,7 @@ class VelocityVerlet final : public Engine {
       kick(b, e, h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(), p.torque[0].data(),
            p.mass.data(), p.inertia.data());
     };
-    if (worth_threads(n, kParallelMin)) {
-#pragma omp parallel for schedule(static)
-      for (long b = 0; b < n; b += kChunk) piece(b, std::min(n, b + kChunk));
-    } else if (n > 0) {
-      piece(0, n);
-    }
+    parallel_pieces(n, kParallelMin, [&](int, long b, long e) { piece(b, e); });
   }
 
   // A NaN or infinity, or a grain faster than max_speed (an exploding energy stays finite for

@@ -404,7 +404,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   // those of a serial loop, whatever the number of threads and wherever the ranges are cut
   // (they follow the parts' measured times: core/part_balance.hpp).
   const bool parallel = worth_threads(long(m), long(kParallelPairs));
-  const int parts = parallel ? std::min(omp_get_max_threads(), 64) : 1;  // (owner_ is int8_t)
+  const int parts = parallel ? std::min(ThreadTeam::threads(), 64) : 1;  // (owner_ is int8_t)
   law.whole_.assign({0, nb});
   const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(nb, parts) : law.whole_;
   if (parallel) law.assign_owners(pairs, p.size(), cuts);
@@ -464,8 +464,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
     if (parallel) law.balance_.record(part, omp_get_wtime() - started);
   };
   if (parallel) {
-#pragma omp parallel for schedule(static, 1)
-    for (int part = 0; part < parts; ++part) run_part(part);
+    ThreadTeam::instance().run(parts, run_part);
     law.balance_.rebalance();
   } else {
     run_part(0);

@@ -1,0 +1,64 @@
+#pragma once
+// The threads of the per-step loops: the caller and OMP_NUM_THREADS - 1 workers that wait for
+// work by spinning, so that handing out a loop and joining it costs two cache-line hand-offs
+// (0.45 us on this machine) instead of an OpenMP region's fork and join (3.3 us: libgomp ends
+// each one with a futex system call). A step has four or five such loops, which is what
+// bounded two threads on small scenes (docs/performance.md). Workers that find no work for a
+// few milliseconds sleep, so an idle team does not hold the cores.
+//
+// The number of threads follows omp_get_max_threads() at each call (OMP_NUM_THREADS; tests
+// switch it with omp_set_num_threads). Work handed out from inside a part runs serially on
+// that thread.
+#include <atomic>
+#include <cstdint>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace agglo {
+
+class ThreadTeam {
+ public:
+  static ThreadTeam& instance();
+  ~ThreadTeam();
+
+  static constexpr int kMaxThreads = 64;
+  // Threads a loop would use now: omp_get_max_threads() (at most kMaxThreads), or 1 inside a
+  // part.
+  static int threads();
+
+  // body(part) for every part in [0, parts): part p on thread p % threads(), the caller taking
+  // parts 0, threads(), ...; returns when all are done. An exception from a part reaches the
+  // caller once every part has finished (the first one, if several threw).
+  template <class Body>
+  void run(int parts, const Body& body) {
+    const int t = threads();
+    if (t == 1 || parts <= 1) {
+      for (int p = 0; p < parts; ++p) body(p);
+      return;
+    }
+    dispatch(t, parts, [](const void* b, int p) { (*static_cast<const Body*>(b))(p); }, &body);
+  }
+
+ private:
+  using Fn = void (*)(const void*, int);
+  ThreadTeam() = default;
+  void dispatch(int threads, int parts, Fn fn, const void* body);
+  void work(int index, uint32_t seen);  // a worker's loop, from the generation it has seen
+  void run_share(int index);
+
+  // The current job (written by the caller before it bumps generation_).
+  Fn fn_ = nullptr;
+  const void* body_ = nullptr;
+  int parts_ = 0, threads_ = 0;
+  std::exception_ptr error_;
+  std::atomic<bool> failed_{false};
+  alignas(64) std::atomic<uint32_t> generation_{0};
+  alignas(64) std::atomic<int> pending_{0};  // workers that have not finished the job
+  std::atomic<bool> stop_{false};
+  std::mutex busy_;  // held by the caller of the current job
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace agglo
