@@ -22,12 +22,12 @@
 // memory (Particles::permute + PairList::renumber, at the start of a step, before any other
 // engine looks at the step).
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <numeric>
-#include <atomic>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
