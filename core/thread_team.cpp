@@ -14,7 +14,14 @@ thread_local bool in_part = false;  // this thread is running a part: nested wor
 // a step, shorter than anything a user would notice on an idle machine.
 constexpr int kSpins = 1 << 16;
 
-void relax() { __builtin_ia32_pause(); }
+// One turn of a wait loop. Every 256th turn gives the core away if another thread can use
+// it (a syscall of under a microsecond when none can): with more threads than cores (a
+// larger OMP_NUM_THREADS, or other jobs), a spinning thread would otherwise keep a worker
+// with a part to run off its core for a whole time slice.
+void relax(int turn) {
+  if ((turn & 255) == 255) std::this_thread::yield();
+  else __builtin_ia32_pause();
+}
 
 // Worker `index` on the place OpenMP would give thread `index` under OMP_PROC_BIND (libgomp
 // has already bound the calling thread to its place, and a new thread inherits that): the
@@ -63,7 +70,7 @@ void ThreadTeam::work(int index, uint32_t seen) {
   for (;;) {
     uint32_t now = generation_.load(std::memory_order_acquire);
     for (int spin = 0; now == seen && spin < kSpins; ++spin) {
-      relax();
+      relax(spin);
       now = generation_.load(std::memory_order_acquire);
     }
     if (now == seen) {
@@ -103,12 +110,7 @@ void ThreadTeam::dispatch(int threads, int parts, Fn fn, const void* body) {
   generation_.fetch_add(1, std::memory_order_release);
   generation_.notify_all();  // (no system call unless a worker sleeps)
   run_share(0);
-  // (Yielding after a while: a worker that shares this core, more threads than cores, then
-  // gets to run.)
-  for (int spin = 0; pending_.load(std::memory_order_acquire) != 0; ++spin) {
-    if (spin < 4096) relax();
-    else std::this_thread::yield();
-  }
+  for (int spin = 0; pending_.load(std::memory_order_acquire) != 0; ++spin) relax(spin);
   if (failed_.load()) std::rethrow_exception(error_);
 }
 
