@@ -3,6 +3,7 @@
 // threads of core/thread_team.hpp. Whether a loop should use threads at all: handing out
 // work costs about 0.5 us here, more than a short loop gains.
 #include <algorithm>
+#include <vector>
 
 #include "core/thread_team.hpp"
 
@@ -18,35 +19,42 @@ inline long piece_start(long n, int parts, int part) { return long((__int128)n *
 // body(begin, end) for consecutive pieces of [0, n), one per thread when worth_threads(n,
 // min_items), else once for all of it. Returns the number of pieces: piece p is the one
 // body saw as the p-th (bodies that reduce keep a partial result per piece).
+// With `cuts` (parts + 1 ascending starts from 0 to n, one piece per thread), the pieces are
+// those instead of equal ones; cuts of another size or for another n are ignored.
 template <class Body>
-int parallel_pieces(long n, long min_items, const Body& body) {
+int parallel_pieces(long n, long min_items, const Body& body, const std::vector<long>* cuts = nullptr) {
   if (!worth_threads(n, min_items)) {
     body(0, 0L, n);
     return 1;
   }
   const int parts = ThreadTeam::threads();
-  ThreadTeam::instance().run(parts, [&](int p) { body(p, piece_start(n, parts, p), piece_start(n, parts, p + 1)); });
+  const bool given = cuts && int(cuts->size()) == parts + 1 && cuts->front() == 0 && cuts->back() == n;
+  const long* at = given ? cuts->data() : nullptr;
+  ThreadTeam::instance().run(parts, [&](int p) {
+    body(p, at ? at[p] : piece_start(n, parts, p), at ? at[p + 1] : piece_start(n, parts, p + 1));
+  });
   return parts;
 }
 
 // body(i) for i in [0, n), in pieces as above. For bodies whose iterations are independent
 // (the result does not depend on the split).
 template <class Body>
-void parallel_for(long n, long min_items, const Body& body) {
+void parallel_for(long n, long min_items, const Body& body, const std::vector<long>* cuts = nullptr) {
   parallel_pieces(n, min_items, [&](int, long begin, long end) {
     for (long i = begin; i < end; ++i) body(i);
-  });
+  }, cuts);
 }
 
 // The largest body(i) over [0, n) (at least `floor`), in pieces as above.
 template <class Body>
-double parallel_max(long n, long min_items, double floor, const Body& body) {
+double parallel_max(long n, long min_items, double floor, const Body& body,
+                    const std::vector<long>* cuts = nullptr) {
   double best[ThreadTeam::kMaxThreads];
   const int used = parallel_pieces(n, min_items, [&](int p, long begin, long end) {
     double m = floor;
     for (long i = begin; i < end; ++i) m = std::max(m, body(i));
     best[p] = m;
-  });
+  }, cuts);
   return *std::max_element(best, best + used);
 }
 

@@ -39,11 +39,12 @@ class PartBalance {
 
   // After an evaluation: every kEvery of them, each cut moves halfway (but at least one block)
   // toward where the times measured since the last move, spread evenly over each part's
-  // blocks, would be equal; unless that point lies less than 3/4 of a block away. A one-block
-  // move then gains little or nothing (at half a block it trades one imbalance for its mirror
-  // image), and such moves follow the timing noise, each costing the caller a recomputation of
-  // what depends on the cuts. With few blocks (a small scene) the even split can be a whole
-  // block off, which is up to a fifth of the work: the cuts still reach the best block.
+  // blocks, would be equal; unless that point lies less than 0.6 of a block away. Closer to
+  // half a block a one-block move trades one imbalance for its mirror image, and such moves
+  // follow the timing noise, each costing the caller a recomputation of what depends on the
+  // cuts. Beyond it the move pays: with few blocks (a small scene: 8 blocks at 2 x 1000
+  // grains) one block is an eighth of the work, and a core that runs slower leaves its part
+  // most of a block behind (a limit of 3/4 kept 37 against 57 us there).
   void rebalance() {
     if (++evals_ < kEvery) return;
     evals_ = 0;
@@ -59,7 +60,7 @@ class PartBalance {
         const double frac = seconds_[p] > 0 ? std::clamp((want - before) / seconds_[p], 0.0, 1.0) : 0.5;
         const double now = double(cut_[q]);
         const double target = double(cut_[p]) + frac * double(cut_[p + 1] - cut_[p]);  // in blocks
-        if (std::fabs(target - now) < 0.75) continue;
+        if (std::fabs(target - now) < 0.6) continue;
         const double step = 0.5 * (target - now);
         split_[q] = (now + (std::fabs(step) < 1 ? std::copysign(1.0, step) : step)) / double(nb_);
       }

@@ -88,7 +88,7 @@ void Simulation::clear_forces(bool keep_previous) {
   };
   // Split like the engines' particle loops, so that each thread clears the forces it will
   // accumulate (no cache lines moved between cores); a serial fill below that size.
-  parallel_for(n, 1024, clear);
+  parallel_for(n, 1024, clear, &scene.particle_cuts);
 }
 
 void Simulation::step() {

@@ -21,6 +21,11 @@ struct Scene {
   EnergyLedger energy;
   double time = 0, dt = 0;
   uint64_t step = 0;
+  // Where the loops over particles cut [0, n) between threads (parallel_pieces' `cuts`). The
+  // engine with the step's largest share of work per particle (a contact law, whose cuts
+  // follow the threads' measured times) sets them, so that every particle loop gives a thread
+  // the particles whose cache lines that thread last wrote. Empty or stale: equal pieces.
+  std::vector<long> particle_cuts;
   std::mt19937_64 rng{0};  // for engines that need randomness; part of the checkpoint
 };
 

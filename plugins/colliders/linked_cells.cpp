@@ -88,7 +88,7 @@ class LinkedCells final : public Engine {
                    dz = x[3 * i + 2] - r[3 * i + 2];
       return dx * dx + dy * dy + dz * dz;
     };
-    return parallel_max(n, kParallelMin, 0.0, moved2) > limit;
+    return parallel_max(n, kParallelMin, 0.0, moved2, &sim.scene.particle_cuts) > limit;
   }
 
   void rebuild(Simulation& sim) {
@@ -285,7 +285,7 @@ class LinkedCells final : public Engine {
     sim.scene.pairs.rebuild_from(pairs, n);
     generation_ = sim.scene.pairs.generation();
     ref_.resize(n);
-    parallel_for(nl, kParallelBuild, [&](long i) { ref_[size_t(i)] = p.pos[size_t(i)]; });
+    parallel_for(nl, kParallelBuild, [&](long i) { ref_[size_t(i)] = p.pos[size_t(i)]; }, &sim.scene.particle_cuts);
     // Renumber after the first build (a scene read from a file or built by aggregation comes
     // in no spatial order), then every sort_every builds.
     if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;

@@ -104,7 +104,8 @@ class VelocityVerlet final : public Engine {
                                p.mass.data(), p.inertia.data());
     };
     long turns[ThreadTeam::kMaxThreads];
-    const int pieces = parallel_pieces(n, kParallelMin, [&](int k, long b, long e) { turns[k] = piece(b, e); });
+    const int pieces = parallel_pieces(n, kParallelMin, [&](int k, long b, long e) { turns[k] = piece(b, e); },
+                                       &sim.scene.particle_cuts);
     long large_turns = 0;
     for (int k = 0; k < pieces; ++k) large_turns += turns[k];
     if (large_turns == 0) return;
@@ -155,7 +156,7 @@ class VelocityVerlet final : public Engine {
       kick(b, e, h, p.vel[0].data(), p.angvel[0].data(), p.force[0].data(), p.torque[0].data(),
            p.mass.data(), p.inertia.data());
     };
-    parallel_pieces(n, kParallelMin, [&](int, long b, long e) { piece(b, e); });
+    parallel_pieces(n, kParallelMin, [&](int, long b, long e) { piece(b, e); }, &sim.scene.particle_cuts);
   }
 
   // A NaN or infinity, or a grain faster than max_speed (an exploding energy stays finite for

@@ -100,3 +100,16 @@ TEST_CASE("part balance moves a cut by one block when blocks are few", "[balance
   for (int k = 0; k < 10 * PartBalance::kEvery; ++k) evaluate(pb, pb.cuts(5, 2), cost);
   CHECK(pb.cuts(5, 2)[1] == 2);
 }
+
+TEST_CASE("part balance moves a cut when the other core runs slower", "[balance]") {
+  // 8 blocks of equal work, the second part's core 1.5 times slower: the even split takes 4
+  // against 6 units; equal times lie 2/3 of a block away, and the cut at 5 gives 5 against 4.5.
+  PartBalance pb;
+  for (int k = 0; k < 10 * PartBalance::kEvery; ++k) {
+    const auto& c = pb.cuts(8, 2);
+    pb.record(0, double(c[1] - c[0]));
+    pb.record(1, 1.5 * double(c[2] - c[1]));
+    pb.rebalance();
+  }
+  CHECK(pb.cuts(8, 2)[1] == 5);
+}

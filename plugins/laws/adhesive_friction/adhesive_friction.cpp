@@ -463,7 +463,15 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
     }
     if (parallel) law.balance_.record(part, omp_get_wtime() - started);
   };
+  // The particle loops follow the parts (Scene::particle_cuts): each first particle of a
+  // part's pairs is the part's (pairs come ordered by first particle).
+  auto& split = sim.scene.particle_cuts;
+  split.clear();
   if (parallel) {
+    split.assign(size_t(parts) + 1, long(p.size()));
+    split[0] = 0;
+    for (int q = 1; q < parts; ++q)
+      if (cuts[size_t(q)] * kBlock < m) split[size_t(q)] = long(first[cuts[size_t(q)] * kBlock]);
     ThreadTeam::instance().run(parts, run_part);
     law.balance_.rebalance();
   } else {
