@@ -98,4 +98,11 @@ TEST_CASE("1 and 2 threads give bit-identical collisions", "[performance][thread
     CHECK(b1 == b2);
     CHECK(one.total == Approx(plain.total).epsilon(1e-9));
   }
+  SECTION("a particle count whose halves end inside a vector (2 x 3001 grains)") {
+    // A piece of a vectorised loop that ended off a multiple of the vector's width would take
+    // its last grains in the scalar remainder, which rounds differently (core/parallel.hpp).
+    const auto odd = collision(3001);
+    const Result one = run(*odd, 1, 0, steps), two = run(*odd, 2, 0, steps);
+    require_identical(one, two);
+  }
 }
