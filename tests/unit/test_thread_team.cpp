@@ -7,6 +7,7 @@
 #include <atomic>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "core/parallel.hpp"
@@ -88,7 +89,7 @@ TEST_CASE("two callers at once both get their loops done", "[unit][threads]") {
   CHECK(sum.load() == 2 * 200 * (5000L * 4999 / 2));
 }
 
-TEST_CASE("parallel_max and parallel_pieces cover [0, n) in consecutive pieces", "[unit][threads]") {
+TEST_CASE("parallel_max and parallel_pieces cover 0 .. n - 1 in consecutive pieces", "[unit][threads]") {
   for (int threads : {1, 2, 3}) {
     Threads t(threads);
     const long n = 10007;
@@ -108,4 +109,23 @@ TEST_CASE("parallel_max and parallel_pieces cover [0, n) in consecutive pieces",
     for (long i = 0; i < n; ++i) REQUIRE(seen[size_t(i)] == 1);
     CHECK(parallel_max(n, 100, -1.0, [](long i) { return double((i * 7919) % n); }) == double(n - 1));
   }
+}
+
+TEST_CASE("parallel_pieces starts its pieces at multiples of 8 (given cuts too)", "[unit][threads]") {
+  Threads t(2);
+  const long n = 6002;  // equal halves would start the second piece at 3001
+  auto starts = [&](const std::vector<long>* cuts) {
+    std::vector<std::pair<long, long>> pieces(2);
+    parallel_pieces(n, 100, [&](int p, long b, long e) { pieces[size_t(p)] = {b, e}; }, cuts);
+    return pieces;
+  };
+  const auto even = starts(nullptr);
+  CHECK(even[0] == std::make_pair(0L, 3000L));
+  CHECK(even[1] == std::make_pair(3000L, n));
+  const std::vector<long> cuts{0, 1237, n};  // as a law publishes them (Scene::particle_cuts)
+  const auto given = starts(&cuts);
+  CHECK(given[0] == std::make_pair(0L, 1232L));
+  CHECK(given[1] == std::make_pair(1232L, n));
+  const std::vector<long> stale{0, 1237, n - 1};  // for another particle count: ignored
+  CHECK(starts(&stale)[1].first == 3000);
 }
