@@ -135,7 +135,10 @@ print(string.format("ledger error %.2e of E_kin; %d steps in %.1f s (%.3g us per
 print("wrote " .. out .. "/summary.json, energy.csv" .. (snapshots > 0 and ", snapshots/" or ""))
 
 if snapshots > 0 and picture then
-  local cmd = string.format("/usr/bin/python3 tools/plot_snapshots.py %q %q",
+  -- The plotting tool lies in tools/ next to scenes/: found from this script's path, so that
+  -- the scene also runs from another directory.
+  local root = debug.getinfo(1, "S").source:match("^@(.+)/scenes/[^/]*$") or "."
+  local cmd = string.format("/usr/bin/python3 %q %q %q", root .. "/tools/plot_snapshots.py",
                             out .. "/snapshots", out .. "/snapshots.png")
   if os.execute(cmd) then print("wrote " .. out .. "/snapshots.png") end
 end
