@@ -42,9 +42,9 @@ class PartBalance {
   // blocks, would be equal; unless that point lies less than 0.6 of a block away. Closer to
   // half a block a one-block move trades one imbalance for its mirror image, and such moves
   // follow the timing noise, each costing the caller a recomputation of what depends on the
-  // cuts. Beyond it the move pays: with few blocks (a small scene: 8 blocks at 2 x 1000
-  // grains) one block is an eighth of the work, and a core that runs slower leaves its part
-  // most of a block behind (a limit of 3/4 kept 37 against 57 us there).
+  // cuts. Beyond 0.6 the move shortens the longer part by a fifth of a block or more, which
+  // matters when blocks are few (a small scene: 5 blocks at 2 x 1000 grains, each a fifth of
+  // the work).
   void rebalance() {
     if (++evals_ < kEvery) return;
     evals_ = 0;
