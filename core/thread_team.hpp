@@ -48,15 +48,17 @@ class ThreadTeam {
   void work(int index, uint32_t seen);  // a worker's loop, from the generation it has seen
   void run_share(int index);
 
-  // The current job (written by the caller before it bumps generation_).
+  // The current job, written by the caller before it bumps generation_, in one cache line
+  // with it: a waiting worker's first miss brings the whole job (each further miss in a row
+  // costs it a cache-line hand-off, 250 ns here at times).
+  alignas(64) std::atomic<uint32_t> generation_{0};
+  int parts_ = 0, threads_ = 0;
+  std::atomic<bool> stop_{false};
   Fn fn_ = nullptr;
   const void* body_ = nullptr;
-  int parts_ = 0, threads_ = 0;
-  std::exception_ptr error_;
-  std::atomic<bool> failed_{false};
-  alignas(64) std::atomic<uint32_t> generation_{0};
   alignas(64) std::atomic<int> pending_{0};  // workers that have not finished the job
-  std::atomic<bool> stop_{false};
+  alignas(64) std::atomic<bool> failed_{false};
+  std::exception_ptr error_;
   std::mutex busy_;  // held by the caller of the current job
   std::vector<std::thread> workers_;
 };
