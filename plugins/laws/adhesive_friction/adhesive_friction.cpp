@@ -276,9 +276,14 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
   return b;
 }
 
-// Lanes [0, lanes) of a batch from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
+// Lanes of a batch of the corrections variant: a block's yielding contacts are few (none in
+// most blocks; 1-63 of its ~300-450 contacts in the others in the bench's collisions), and a
+// 64-lane batch with four correction passes costs as much for one of them as for all.
+constexpr int kCorrectionLanes = 16;
+
+// Lanes [0, lanes) of a batch of N from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
 constexpr int kPrefetch = 16;
-template <bool Viscous, bool Corrections>
+template <bool Viscous, bool Corrections, int N>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
                   const std::vector<ContactState>& st, const uint32_t* idx, int q0, int nq,
                   int lanes, BatchIn& in) {
@@ -325,14 +330,14 @@ void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairLis
     }
   }
   // Padding: lanes that are not bonded (never ok), with harmless finite values.
-  if (lanes == kBatch) return;
+  if (lanes == N) return;
   double* const zero[] = {in.dy, in.dz, in.vx, in.vy, in.vz, in.ax, in.ay, in.az, in.wx, in.wy,
                           in.wz, in.qix, in.qiy, in.qiz, in.qjx, in.qjy, in.qjz, in.nix, in.niy,
                           in.niz, in.njx, in.njy, in.njz, in.phi, in.fvis, in.bonded};
-  for (double* f : zero) std::fill(f + lanes, f + kBatch, 0.0);
-  for (double* f : {in.dx, in.qiw, in.qjw, in.sx}) std::fill(f + lanes, f + kBatch, 1.0);
+  for (double* f : zero) std::fill(f + lanes, f + N, 0.0);
+  for (double* f : {in.dx, in.qiw, in.qjw, in.sx}) std::fill(f + lanes, f + N, 1.0);
   if constexpr (Corrections)
-    for (double* f : {in.wix, in.wiy, in.wiz, in.wjx, in.wjy, in.wjz}) std::fill(f + lanes, f + kBatch, 0.0);
+    for (double* f : {in.wix, in.wiy, in.wiz, in.wjx, in.wjy, in.wjz}) std::fill(f + lanes, f + N, 0.0);
 }
 
 // An ok lane's results into the contact's state (and its pointers if a correction moved them)
@@ -360,10 +365,11 @@ int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchCon
                 PairConst& scratch, PairOut* out, size_t k0, uint32_t* slipping) {
   auto& st = ctx.st;
   int ns = 0;
-  for (int q0 = 0; q0 < count; q0 += kBatch) {
-    const int lanes = std::min(count - q0, kBatch);
-    gather_batch<Viscous, Corrections>(law, ctx.p, ctx.pairs, st, list, q0, count, lanes, in);
-    const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous, Corrections>(bc, in, bo);
+  constexpr int N = Corrections ? kCorrectionLanes : kBatch;
+  for (int q0 = 0; q0 < count; q0 += N) {
+    const int lanes = std::min(count - q0, N);
+    gather_batch<Viscous, Corrections, N>(law, ctx.p, ctx.pairs, st, list, q0, count, lanes, in);
+    const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous, Corrections, N>(bc, in, bo);
     sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
     sums.viscous += w.viscous;
     for (int l = 0; l < lanes; ++l) {

@@ -174,21 +174,24 @@ template <bool Rolling, bool Sliding>
   return bool((__builtin_fabs(ds) <= tol * sn) | (18 * s * s * ds * ds <= 1e-4 * tol * sn * fp));
 }
 
-// Evaluates all kBatch lanes (the caller pads a short batch with lanes that are not bonded):
-// with a fixed count every lane runs the same vector code, so a contact's result does not
-// depend on its position in the pair list (an epilogue for a remainder would round
-// differently, and a restart, whose list differs, would not continue bit for bit). Returns
-// the slip and viscous work booked by the ok lanes.
-template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections>
+// Evaluates lanes [0, N) of the batch's arrays (the caller pads a short batch with lanes that
+// are not bonded): with a fixed count every lane runs the same vector code, so a contact's
+// result does not depend on its position in the pair list (an epilogue for a remainder would
+// round differently, and a restart, whose list differs, would not continue bit for bit). The
+// plain variant takes kBatch lanes; the corrections variant fewer, always the same number
+// (its batches hold only the few yielding contacts of a block). Returns the slip and viscous
+// work booked by the ok lanes.
+template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections, int N = kBatch>
 BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out) {
+  static_assert(N > 0 && N <= kBatch && N % 8 == 0, "whole vectors of a batch's lanes");
   const BatchConst c = constants;  // a local copy: the stores to `out` cannot alias it
   // Corrections: the corrected lab-frame pointers first, one pass per loop (inside the main
   // loop, or four passes in one loop, GCC 12 gives up on vectorising).
-  alignas(64) double pax[kBatch], pay[kBatch], paz[kBatch], pbx[kBatch], pby[kBatch], pbz[kBatch];
-  alignas(64) double pmoved[kBatch], pfirst[kBatch], ux[kBatch], uy[kBatch], uz[kBatch];  // n
+  alignas(64) double pax[N], pay[N], paz[N], pbx[N], pby[N], pbz[N];
+  alignas(64) double pmoved[N], pfirst[N], ux[N], uy[N], uz[N];  // n
   if constexpr (Corrections && (Rolling || Sliding)) {
 #pragma omp simd
-    for (int l = 0; l < kBatch; ++l) {
+    for (int l = 0; l < N; ++l) {
       const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
       const double inv_dist = 1 / __builtin_sqrt(dx * dx + dy * dy + dz * dz);
       ux[l] = dx * inv_dist, uy[l] = dy * inv_dist, uz[l] = dz * inv_dist;
@@ -199,7 +202,7 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
     }
     for (int pass = 0; pass < 4; ++pass) {
 #pragma omp simd
-      for (int l = 0; l < kBatch; ++l) {
+      for (int l = 0; l < N; ++l) {
         const Pointers p = correct<Rolling, Sliding>(
             c, {ux[l], uy[l], uz[l]}, {pax[l], pay[l], paz[l], pbx[l], pby[l], pbz[l], pmoved[l]});
         pax[l] = p.ax, pay[l] = p.ay, paz[l] = p.az, pbx[l] = p.bx, pby[l] = p.by, pbz[l] = p.bz;
@@ -210,7 +213,7 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
   }
   double dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
 #pragma omp simd reduction(+ : dis_r, dis_s, dis_t, dis_v)
-  for (int l = 0; l < kBatch; ++l) {
+  for (int l = 0; l < N; ++l) {
     const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
     const double dist = __builtin_sqrt(dx * dx + dy * dy + dz * dz);
     const double delta = c.sum_r - dist;
