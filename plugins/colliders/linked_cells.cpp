@@ -43,7 +43,6 @@ constexpr int64_t kMaxCell = (int64_t(1) << kBits) - 2;
 // the per-step check; and for the copies and keys of a rebuild, which are shorter per particle).
 constexpr long kParallelMin = 1024;
 constexpr long kParallelBuild = 4096;
-constexpr long kChunk = 1024;  // particles per piece of the key computation
 // Candidates tested at once, without branches, in the pair search.
 constexpr uint32_t kWindow = 4;
 
@@ -94,39 +93,43 @@ class LinkedCells final : public Engine {
   void rebuild(Simulation& sim) {
     const auto& p = sim.scene.particles;
     const size_t n = p.size();
+    const long nl = long(n);
+    // (The particle loops below take the pieces of the engines' particle loops: each thread
+    // the positions it wrote last.)
+    const std::vector<long>* cuts = &sim.scene.particle_cuts;
+
+    // 1. Cell keys (coordinates start at 1, so that "coordinate - 1" never borrows): each
+    // piece's lowest corner and largest radius, then its keys, marking a particle outside the
+    // grid.
+    Vec3 piece_lo[ThreadTeam::kMaxThreads];
+    double piece_r[ThreadTeam::kMaxThreads];
+    const int pieces = parallel_pieces(nl, kParallelBuild, [&](int q, long b, long e) {
+      Vec3 l = Vec3::Constant(std::numeric_limits<double>::infinity());
+      double r = 0;
+      for (long i = b; i < e; ++i) l = l.cwiseMin(p.pos[size_t(i)]), r = std::max(r, p.radius[size_t(i)]);
+      piece_lo[q] = l, piece_r[q] = r;
+    }, cuts);
+    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
     double r_max = 0;
-    for (double r : p.radius) r_max = std::max(r_max, r);
+    for (int q = 0; q < pieces; ++q) lo = lo.cwiseMin(piece_lo[q]), r_max = std::max(r_max, piece_r[q]);
     skin_ = skin_ratio_ * r_max;
     const double reach = sim.reach() + skin_;
     const double h = 2 * r_max + reach;  // a listed pair is never more than one cell apart
     const double inv_h = 1 / h;
-
-    // 1. Cell keys (coordinates start at 1, so that "coordinate - 1" never borrows).
-    // (In parallel by chunks of particles: each chunk's lowest corner, then its keys, marking
-    // a particle outside the grid.)
-    const long nl = long(n), chunks = (nl + kChunk - 1) / kChunk;
-    chunk_lo_.resize(size_t(chunks));
-    parallel_for(chunks, kParallelBuild / kChunk, [&](long c) {
-      Vec3 l = Vec3::Constant(std::numeric_limits<double>::infinity());
-      for (long i = c * kChunk; i < std::min(nl, (c + 1) * kChunk); ++i) l = l.cwiseMin(p.pos[size_t(i)]);
-      chunk_lo_[size_t(c)] = l;
-    });
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
-    for (const Vec3& l : chunk_lo_) lo = lo.cwiseMin(l);
     lo -= Vec3::Constant(h);
     key_.resize(n);
-    chunk_bad_.resize(size_t(chunks));
-    parallel_for(chunks, kParallelBuild / kChunk, [&](long c) {
-      long bad = nl;  // the chunk's first particle outside the grid, if any
-      for (long i = c * kChunk; i < std::min(nl, (c + 1) * kChunk); ++i) {
+    long piece_bad[ThreadTeam::kMaxThreads];  // each piece's first particle outside the grid
+    parallel_pieces(nl, kParallelBuild, [&](int q, long b, long e) {
+      long bad = nl;
+      for (long i = b; i < e; ++i) {
         const Vec3 x = (p.pos[size_t(i)] - lo) * inv_h;
         const int64_t cx = int64_t(x.x()), cy = int64_t(x.y()), cz = int64_t(x.z());
         if (cx >= kMaxCell || cy >= kMaxCell || cz >= kMaxCell) bad = std::min(bad, i);
         else key_[size_t(i)] = pack(cx, cy, cz);
       }
-      chunk_bad_[size_t(c)] = bad;
-    });
-    const long bad = chunks ? *std::min_element(chunk_bad_.begin(), chunk_bad_.end()) : nl;
+      piece_bad[q] = bad;
+    }, cuts);
+    const long bad = *std::min_element(piece_bad, piece_bad + pieces);
     if (bad < nl)
       throw Error("scene too wide for the cell grid (particle " + std::to_string(bad) + " is " +
                       format_number((p.pos[size_t(bad)] - lo).norm()) + " m from the others)",
@@ -285,7 +288,7 @@ class LinkedCells final : public Engine {
     sim.scene.pairs.rebuild_from(pairs, n);
     generation_ = sim.scene.pairs.generation();
     ref_.resize(n);
-    parallel_for(nl, kParallelBuild, [&](long i) { ref_[size_t(i)] = p.pos[size_t(i)]; }, &sim.scene.particle_cuts);
+    parallel_for(nl, kParallelBuild, [&](long i) { ref_[size_t(i)] = p.pos[size_t(i)]; }, cuts);
     // Renumber after the first build (a scene read from a file or built by aggregation comes
     // in no spatial order), then every sort_every builds.
     if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;
@@ -376,8 +379,6 @@ class LinkedCells final : public Engine {
   Particles::PermuteScratch permute_scratch_;  // renumbering reuses its buffers
   std::vector<size_t> count_;
   std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
-  std::vector<Vec3> chunk_lo_;               // per chunk of particles: lowest corner
-  std::vector<long> chunk_bad_;              // per chunk: first particle outside the grid
   std::vector<PairVec> found_;
   PairVec pairs_;  // the sorted list handed to PairList::rebuild_from
 };
