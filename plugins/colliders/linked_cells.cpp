@@ -39,10 +39,9 @@ namespace {
 
 constexpr int kBits = 21;  // bits per axis in a packed cell key
 constexpr int64_t kMaxCell = (int64_t(1) << kBits) - 2;
-// Below this many particles a parallel loop costs more in thread wake-ups than it saves (for
-// the per-step check; and for the copies and keys of a rebuild, which are shorter per particle).
+// Below this many particles a parallel loop (the per-step check, a rebuild's parts) costs
+// more in thread wake-ups than it saves.
 constexpr long kParallelMin = 1024;
-constexpr long kParallelBuild = 4096;
 // Candidates tested at once, without branches, in the pair search.
 constexpr uint32_t kWindow = 4;
 
@@ -90,36 +89,43 @@ class LinkedCells final : public Engine {
     return parallel_max(n, kParallelMin, 0.0, moved2, &sim.scene.particle_cuts) > limit;
   }
 
+  // A rebuild runs in parts, one per thread (one part below kParallelMin particles). Part q
+  // owns the particles [bound_[q], bound_[q + 1]): the cuts of the engines' particle loops,
+  // whose data that thread wrote last. Since the particles are renumbered into cell order, a
+  // part is nearly a slab of cells: it sorts, bins and searches its own particles and orders
+  // the pairs whose first particle it owns, so that little data moves between cores. The
+  // result does not depend on the parts.
   void rebuild(Simulation& sim) {
     const auto& p = sim.scene.particles;
     const size_t n = p.size();
     const long nl = long(n);
-    // (The particle loops below take the pieces of the engines' particle loops: each thread
-    // the positions it wrote last.)
-    const std::vector<long>* cuts = &sim.scene.particle_cuts;
+    set_parts(nl, sim.scene.particle_cuts);
 
     // 1. Cell keys (coordinates start at 1, so that "coordinate - 1" never borrows): each
-    // piece's lowest corner and largest radius, then its keys, marking a particle outside the
-    // grid.
-    Vec3 piece_lo[ThreadTeam::kMaxThreads];
-    double piece_r[ThreadTeam::kMaxThreads];
-    const int pieces = parallel_pieces(nl, kParallelBuild, [&](int q, long b, long e) {
-      Vec3 l = Vec3::Constant(std::numeric_limits<double>::infinity());
+    // part's corners and largest radius, then its keys, marking a particle outside the grid.
+    Vec3 part_lo[ThreadTeam::kMaxThreads], part_hi[ThreadTeam::kMaxThreads];
+    double part_r[ThreadTeam::kMaxThreads];
+    each_part([&](int q, long b, long e) {
+      Vec3 l = Vec3::Constant(std::numeric_limits<double>::infinity()), u = -l;
       double r = 0;
-      for (long i = b; i < e; ++i) l = l.cwiseMin(p.pos[size_t(i)]), r = std::max(r, p.radius[size_t(i)]);
-      piece_lo[q] = l, piece_r[q] = r;
-    }, cuts);
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+      for (long i = b; i < e; ++i) {
+        const Vec3& x = p.pos[size_t(i)];
+        l = l.cwiseMin(x), u = u.cwiseMax(x), r = std::max(r, p.radius[size_t(i)]);
+      }
+      part_lo[q] = l, part_hi[q] = u, part_r[q] = r;
+    });
+    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
     double r_max = 0;
-    for (int q = 0; q < pieces; ++q) lo = lo.cwiseMin(piece_lo[q]), r_max = std::max(r_max, piece_r[q]);
+    for (int q = 0; q < parts_; ++q)
+      lo = lo.cwiseMin(part_lo[q]), hi = hi.cwiseMax(part_hi[q]), r_max = std::max(r_max, part_r[q]);
     skin_ = skin_ratio_ * r_max;
     const double reach = sim.reach() + skin_;
     const double h = 2 * r_max + reach;  // a listed pair is never more than one cell apart
     const double inv_h = 1 / h;
     lo -= Vec3::Constant(h);
     key_.resize(n);
-    long piece_bad[ThreadTeam::kMaxThreads];  // each piece's first particle outside the grid
-    parallel_pieces(nl, kParallelBuild, [&](int q, long b, long e) {
+    long part_bad[ThreadTeam::kMaxThreads];  // each part's first particle outside the grid
+    each_part([&](int q, long b, long e) {
       long bad = nl;
       for (long i = b; i < e; ++i) {
         const Vec3 x = (p.pos[size_t(i)] - lo) * inv_h;
@@ -127,80 +133,101 @@ class LinkedCells final : public Engine {
         if (cx >= kMaxCell || cy >= kMaxCell || cz >= kMaxCell) bad = std::min(bad, i);
         else key_[size_t(i)] = pack(cx, cy, cz);
       }
-      piece_bad[q] = bad;
-    }, cuts);
-    const long bad = *std::min_element(piece_bad, piece_bad + pieces);
+      part_bad[q] = bad;
+    });
+    const long bad = *std::min_element(part_bad, part_bad + parts_);
     if (bad < nl)
       throw Error("scene too wide for the cell grid (particle " + std::to_string(bad) + " is " +
                       format_number((p.pos[size_t(bad)] - lo).norm()) + " m from the others)",
                   "collider.linked_cells",
                   "particles flew far apart; remove escaped ones or use a larger skin");
+    // The largest cell coordinates (the highest corner's, by the same arithmetic as a key).
+    const Vec3 top = (hi - lo) * inv_h;
+    for (int a = 0; a < 3; ++a) grid_max_[a] = n ? uint64_t(top[a]) : 0;
     if (order_.size() != n) {
       order_.resize(n);
       std::iota(order_.begin(), order_.end(), 0u);
     }
     sort_order();
 
-    // 2. Occupied cells, and the particles' data in cell order.
-    cell_key_.clear();
-    cell_start_.clear();
-    // (Padded with kWindow lanes that never touch anything, for the fixed-size windows below.)
+    // 2. Occupied cells as (key, first position in cell order) and columns (runs of cells
+    // with the same x, y) as (column key, first cell), and the particles' data in cell order
+    // (padded with kWindow lanes that never touch anything, for the fixed-size windows below):
+    // each part counts its cells and columns, then writes them after the parts before it.
     for (auto* v : {&sx_, &sy_, &sz_, &sr_}) {
       v->resize(n + kWindow);
       std::fill(v->begin() + long(n), v->end(), std::numeric_limits<double>::quiet_NaN());
     }
-    for (size_t k = 0; k < n; ++k) {
-      const uint64_t key = key_[order_[k]];
-      if (k == 0 || key != cell_key_.back()) cell_key_.push_back(key), cell_start_.push_back(uint32_t(k));
-    }
-    parallel_for(nl, kParallelBuild, [&](long k) {
-      const uint32_t i = order_[size_t(k)];
-      sx_[size_t(k)] = p.pos[i].x(), sy_[size_t(k)] = p.pos[i].y(), sz_[size_t(k)] = p.pos[i].z();
-      sr_[size_t(k)] = p.radius[i];
+    auto key_at = [&](long k) { return key_[order_[size_t(k)]]; };
+    long cells_of[ThreadTeam::kMaxThreads + 1], cols_of[ThreadTeam::kMaxThreads + 1];
+    each_part([&](int q, long b, long e) {
+      long cells = 0, cols = 0;
+      uint64_t last = b > 0 ? key_at(b - 1) : 0;
+      for (long k = b; k < e; ++k) {
+        const uint32_t i = order_[size_t(k)];
+        sx_[size_t(k)] = p.pos[i].x(), sy_[size_t(k)] = p.pos[i].y(), sz_[size_t(k)] = p.pos[i].z();
+        sr_[size_t(k)] = p.radius[i];
+        const uint64_t key = key_[i];
+        if (k == 0 || key != last) ++cells, cols += k == 0 || (key >> kBits) != (last >> kBits);
+        last = key;
+      }
+      cells_of[q + 1] = cells, cols_of[q + 1] = cols;
     });
-    cell_start_.push_back(uint32_t(n));
-    const long nc = long(cell_key_.size());
-    // A sentinel cell (no particles, a key above any real one), so that the cursors below
-    // need no bounds checks.
-    cell_key_.push_back(std::numeric_limits<uint64_t>::max());
+    cells_of[0] = cols_of[0] = 0;
+    for (int q = 0; q < parts_; ++q) cells_of[q + 1] += cells_of[q], cols_of[q + 1] += cols_of[q];
+    const long nc = cells_of[parts_], ncol = cols_of[parts_];
+    // (Sentinels: a cell with no particles and a key above any real one, so that the cursors
+    // below need no bounds checks, and an empty column at it.)
+    cell_key_.resize(size_t(nc) + 1), cell_start_.resize(size_t(nc) + 1);
+    col_key_.resize(size_t(ncol) + 1), col_cell_.resize(size_t(ncol) + 2);
+    cell_key_[size_t(nc)] = col_key_[size_t(ncol)] = std::numeric_limits<uint64_t>::max();
+    cell_start_[size_t(nc)] = uint32_t(n);
+    col_cell_[size_t(ncol)] = col_cell_[size_t(ncol) + 1] = uint32_t(nc);
+    each_part([&](int q, long b, long e) {
+      long c = cells_of[q], col = cols_of[q];
+      uint64_t last = b > 0 ? key_at(b - 1) : 0;
+      for (long k = b; k < e; ++k) {
+        const uint64_t key = key_at(k);
+        if (k == 0 || key != last) {
+          if (k == 0 || (key >> kBits) != (last >> kBits))
+            col_key_[size_t(col)] = key >> kBits, col_cell_[size_t(col++)] = uint32_t(c);
+          cell_key_[size_t(c)] = key, cell_start_[size_t(c++)] = uint32_t(k);
+        }
+        last = key;
+      }
+    });
 
-    // 3. Columns: runs of cells with the same (x, y); each column's 4 forward neighbour columns
-    // (x, y+1), (x+1, y-1), (x+1, y), (x+1, y+1) by a cursor per direction (ncol: none, an
+    // 3. Each column's 4 forward neighbour columns (x, y+1), (x+1, y-1), (x+1, y), (x+1, y+1)
+    // by a cursor per direction, which each part starts by a binary search (ncol: none, the
     // empty column at the sentinel).
-    col_cell_.clear();
-    col_key_.clear();
-    for (long c = 0; c < nc; ++c) {
-      const uint64_t ck = cell_key_[size_t(c)] >> kBits;
-      if (col_key_.empty() || ck != col_key_.back()) col_key_.push_back(ck), col_cell_.push_back(uint32_t(c));
-    }
-    const long ncol = long(col_key_.size());
-    col_cell_.push_back(uint32_t(nc));
-    col_cell_.push_back(uint32_t(nc));
-    col_key_.push_back(std::numeric_limits<uint64_t>::max());
     col_nbr_.resize(size_t(4 * ncol));
-    {
+    each_part([&](int q, long, long) {
+      const long c0 = cols_of[q], c1 = cols_of[q + 1];
+      if (c0 == c1) return;
       const uint64_t dy = 1, dx = uint64_t(1) << kBits;  // in column-key units
       const uint64_t toward[4] = {dy, dx - dy, dx, dx + dy};
-      size_t cur[4] = {0, 0, 0, 0};
-      for (long c = 0; c < ncol; ++c)
+      size_t cur[4];
+      for (int d = 0; d < 4; ++d)
+        cur[d] = size_t(std::lower_bound(col_key_.begin(), col_key_.end(), col_key_[size_t(c0)] + toward[d]) -
+                        col_key_.begin());
+      for (long c = c0; c < c1; ++c)
         for (int d = 0; d < 4; ++d) {
           const uint64_t want = col_key_[size_t(c)] + toward[d];
           while (col_key_[cur[d]] < want) ++cur[d];
           col_nbr_[size_t(4 * c + d)] = col_key_[cur[d]] == want ? uint32_t(cur[d]) : uint32_t(ncol);
         }
-    }
+    });
 
-    // 4. Half-shell search, column by column: each cell against its own particles, the next
-    // cell of its column, and the cells z-1 .. z+1 of the 4 neighbour columns.
-    const int threads = n > size_t(kParallelMin) ? ThreadTeam::threads() : 1;
-    found_.resize(size_t(threads));
+    // 4. Half-shell search over each part's columns: each cell against its own particles, the
+    // next cell of its column, and the cells z-1 .. z+1 of the 4 neighbour columns. The pairs
+    // found, as particles (i < j), grouped by the part that owns i.
+    found_.resize(size_t(parts_)), grouped_.resize(size_t(parts_));
     const uint64_t dy1 = uint64_t(1) << kBits, dx1 = uint64_t(1) << (2 * kBits);
     const uint64_t column[4] = {dy1, dx1 - dy1, dx1, dx1 + dy1};  // in cell-key units
-    // (The threads take the columns in chunks of 64 as they come.)
-    std::atomic<long> next_column{0};
-    auto search = [&](int thread) {
+    size_t group_at[ThreadTeam::kMaxThreads][ThreadTeam::kMaxThreads + 1];  // [q][r]: start
+    each_part([&](int q, long, long) {
       // Pairs found, as positions in cell order (mapped to particles at the end).
-      auto& mine = found_[size_t(thread)];
+      auto& mine = found_[size_t(q)];
       size_t cnt = 0;
       const uint64_t* const keys = cell_key_.data();
       const double *const sx = sx_.data(), *const sy = sy_.data(), *const sz = sz_.data(),
@@ -213,8 +240,8 @@ class LinkedCells final : public Engine {
         if (mine.size() < cnt + kWindow + (b1 - b0)) mine.resize(2 * (cnt + kWindow + (b1 - b0)));
         std::pair<uint32_t, uint32_t>* const out = mine.data();
         const double ax = sx[a], ay = sy[a], az = sz[a], ra = sr[a] + reach;
-        for (uint32_t q = 0; q < kWindow; ++q) {
-          const uint32_t b = b0 + q;
+        for (uint32_t w = 0; w < kWindow; ++w) {
+          const uint32_t b = b0 + w;
           const double dx = ax - sx[b], dy = ay - sy[b], dz = az - sz[b], cut = ra + sr[b];
           out[cnt] = {a, b};
           cnt += size_t((b < b1) & (dx * dx + dy * dy + dz * dz <= cut * cut));
@@ -225,8 +252,7 @@ class LinkedCells final : public Engine {
           cnt += size_t(dx * dx + dy * dy + dz * dz <= cut * cut);
         }
       };
-      for (long from = 0; (from = next_column.fetch_add(64, std::memory_order_relaxed)) < ncol;)
-      for (long col = from; col < std::min(ncol, from + 64); ++col) {
+      for (long col = cols_of[q]; col < cols_of[q + 1]; ++col) {
         // A cursor per neighbour column, at its first cell. Keys beyond a column's last cell
         // belong to later columns and are larger than any key of it: they stop the cursors.
         size_t cursor[4];
@@ -258,90 +284,160 @@ class LinkedCells final : public Engine {
           }
         }
       }
-      mine.resize(cnt);
-      // Cell-order positions to particles, (i < j).
-      for (auto& pr : mine) {
-        const uint32_t i = order_[pr.first], j = order_[pr.second];
-        pr = {std::min(i, j), std::max(i, j)};
+      // Cell-order positions to particles (i < j), grouped by the part that owns i (stably).
+      size_t* const at = group_at[q];
+      std::fill(at, at + parts_ + 1, 0);
+      for (size_t k = 0; k < cnt; ++k) {
+        const uint32_t i = order_[mine[k].first], j = order_[mine[k].second];
+        mine[k] = {std::min(i, j), std::max(i, j)};
+        ++at[owner(mine[k].first) + 1];
       }
-    };
-    ThreadTeam::instance().run(threads, search);
+      for (int r = 0; r < parts_; ++r) at[r + 1] += at[r];
+      auto& grouped = grouped_[size_t(q)];
+      grouped.resize(cnt);
+      size_t fill[ThreadTeam::kMaxThreads];
+      std::copy(at, at + parts_, fill);
+      for (size_t k = 0; k < cnt; ++k) grouped[fill[owner(mine[k].first)]++] = mine[k];
+    });
 
-    // 5. Counting sort by first, then by second within each first (short runs).
-    size_t m = 0;
-    for (const auto& f : found_) m += f.size();
-    count_.assign(n + 1, 0);
-    for (const auto& f : found_)
-      for (const auto& pr : f) ++count_[pr.first + 1];
-    for (size_t i = 0; i < n; ++i) count_[i + 1] += count_[i];
-    PairVec& pairs = pairs_;
-    pairs.resize(m);
-    for (const auto& f : found_)
-      for (const auto& pr : f) pairs[count_[pr.first]++] = pr;
-    // count_[i] is now the end of i's run; runs start at count_[i - 1].
-    for (size_t i = 0, b = 0; i < n; b = count_[i], ++i) {
-      const size_t e = count_[i];
-      for (size_t k = b + 1; k < e; ++k)  // insertion sort of a short run
-        for (size_t q = k; q > b && pairs[q].second < pairs[q - 1].second; --q)
-          std::swap(pairs[q], pairs[q - 1]);
+    // 5. The pairs ordered by (first, second): each part takes those whose first particle it
+    // owns, counting-sorts them by first (the pairs of each thread in turn), then sorts each
+    // particle's (short) run by second, into its stretch of pairs_.
+    size_t pairs_of[ThreadTeam::kMaxThreads + 1];
+    pairs_of[0] = 0;
+    for (int r = 0; r < parts_; ++r) {
+      size_t m = 0;
+      for (int q = 0; q < parts_; ++q) m += group_at[q][r + 1] - group_at[q][r];
+      pairs_of[r + 1] = pairs_of[r] + m;
     }
-    sim.scene.pairs.rebuild_from(pairs, n);
+    pairs_.resize(pairs_of[parts_]);
+    per_first_.resize(size_t(parts_));
+    each_part([&](int r, long b, long e) {
+      auto& start = per_first_[size_t(r)];  // start[i - b]: particle i's next slot
+      start.assign(size_t(e - b) + 1, 0);
+      for (int q = 0; q < parts_; ++q)
+        for (size_t k = group_at[q][r]; k < group_at[q][r + 1]; ++k) ++start[grouped_[size_t(q)][k].first - size_t(b) + 1];
+      start[0] = pairs_of[r];
+      for (long i = 0; i < e - b; ++i) start[size_t(i) + 1] += start[size_t(i)];
+      for (int q = 0; q < parts_; ++q)
+        for (size_t k = group_at[q][r]; k < group_at[q][r + 1]; ++k) {
+          const auto& pr = grouped_[size_t(q)][k];
+          pairs_[start[pr.first - size_t(b)]++] = pr;
+        }
+      // start[i - b] is now the end of particle i's run; runs start at start[i - b - 1].
+      for (long i = 0, r0 = long(pairs_of[r]); i < e - b; r0 = long(start[size_t(i)]), ++i)
+        for (long k = r0 + 1; k < long(start[size_t(i)]); ++k)
+          for (long w = k; w > r0 && pairs_[size_t(w)].second < pairs_[size_t(w) - 1].second; --w)
+            std::swap(pairs_[size_t(w)], pairs_[size_t(w) - 1]);
+    });
+    sim.scene.pairs.rebuild_from(pairs_, n);
     generation_ = sim.scene.pairs.generation();
     ref_.resize(n);
-    parallel_for(nl, kParallelBuild, [&](long i) { ref_[size_t(i)] = p.pos[size_t(i)]; }, cuts);
+    each_part([&](int, long b, long e) { std::copy(p.pos.begin() + b, p.pos.begin() + e, ref_.begin() + b); });
     // Renumber after the first build (a scene read from a file or built by aggregation comes
     // in no spatial order), then every sort_every builds.
     if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;
     ++builds_;
   }
 
+  // The parts of a rebuild for n particles and the particle loops' cuts (equal parts if they
+  // do not fit).
+  void set_parts(long n, const std::vector<long>& cuts) {
+    parts_ = worth_threads(n, kParallelMin) ? ThreadTeam::threads() : 1;
+    const bool given = cuts.size() == size_t(parts_) + 1 && cuts.front() == 0 && cuts.back() == n &&
+                       std::is_sorted(cuts.begin(), cuts.end());
+    bound_.resize(size_t(parts_) + 1);
+    for (int q = 0; q <= parts_; ++q) bound_[size_t(q)] = given ? cuts[size_t(q)] : long((__int128)n * q / parts_);
+  }
+  // fn(q, begin, end) for every part q, part q on thread q.
+  template <class Fn>
+  void each_part(const Fn& fn) {
+    ThreadTeam::instance().run(parts_, [&](int q) { fn(q, bound_[size_t(q)], bound_[size_t(q) + 1]); });
+  }
+  // The part that owns particle i.
+  int owner(uint32_t i) const {
+    int q = 0;
+    while (q + 1 < parts_ && long(i) >= bound_[size_t(q) + 1]) ++q;
+    return q;
+  }
+
   // Sorts order_ by key_, stably from the previous order (particles of one cell keep their
-  // order): an insertion sort while particles moved little (O(N) then); past a budget of moves
-  // (a translating aggregate: a particle that crosses a slab of cells jumps a whole slab in
-  // this order) an LSD radix sort.
+  // order; a stable sort has one result, however it is done): each part its stretch of the
+  // order, then the sorted stretches merged where they interleave (near a cut).
   void sort_order() {
-    const size_t n = order_.size();
+    for (auto* v : {&dense_, &dense_tmp_}) v->resize(order_.size());
+    order_tmp_.resize(order_.size());
+    each_part([&](int, long b, long e) {
+      if (!insertion_sort(size_t(b), size_t(e))) radix_sort(size_t(b), size_t(e));
+    });
+    auto by_key = [&](uint32_t a, uint32_t b) { return key_[a] < key_[b]; };
+    uint32_t* const o = order_.data();
+    for (int q = 1; q < parts_; ++q) {
+      // [0, mid) is sorted, and so is [mid, end): merge from the first of the left keys above
+      // the right's first to the first of the right keys not below the left's last.
+      const long mid = bound_[size_t(q)], end = bound_[size_t(q) + 1];
+      if (mid == 0 || mid == end || !by_key(o[mid], o[mid - 1])) continue;
+      uint32_t* const a = std::upper_bound(o, o + mid, o[mid], by_key);
+      uint32_t* const b = std::lower_bound(o + mid, o + end, o[mid - 1], by_key);
+      order_tmp_.resize(size_t(b - a));
+      std::merge(a, o + mid, o + mid, b, order_tmp_.begin(), by_key);
+      std::copy(order_tmp_.begin(), order_tmp_.end(), a);
+    }
+  }
+
+  // Insertion sort of order_[b, e) by key_: O(N) while particles moved little. False (and
+  // half done, which a stable sort may start from) past a budget of moves: a translating
+  // aggregate's particle that crosses a slab of cells jumps a whole slab in this order.
+  bool insertion_sort(size_t b, size_t e) {
     size_t work = 0;
-    const size_t budget = n / 2 + 1024;
-    for (size_t k = 1; k < n && work <= budget; ++k) {
+    const size_t budget = (e - b) / 2 + 1024;
+    for (size_t k = b + 1; k < e; ++k) {
       const uint32_t v = order_[k];
       const uint64_t kv = key_[v];
       size_t q = k;
-      while (q > 0 && key_[order_[q - 1]] > kv) order_[q] = order_[q - 1], --q, ++work;
+      while (q > b && key_[order_[q - 1]] > kv) order_[q] = order_[q - 1], --q, ++work;
       order_[q] = v;
+      if (work > budget) return false;
     }
-    if (work > budget) radix_sort_order();
+    return true;
   }
 
-  // The cell coordinates packed densely (as many bits per axis as the largest one needs:
-  // about 24 in all for 10^5 grains), then 12 bits per counting pass, each stable.
-  void radix_sort_order() {
+  // LSD radix sort of order_[b, e) by key_ (in the same stretch of the scratch): the cell coordinates packed
+  // densely (as many bits per axis as the largest one needs: about 24 in all for 10^5
+  // grains), then 12 bits per counting pass, each stable.
+  void radix_sort(size_t b, size_t e) {
     constexpr int kDigit = 12;
-    const size_t n = order_.size();
+    constexpr size_t kBuckets = size_t(1) << kDigit;
     const uint64_t mask = (uint64_t(1) << kBits) - 1;
-    uint64_t mx = 0, my = 0, mz = 0;
-    for (const uint64_t k : key_)
-      mx = std::max(mx, k >> (2 * kBits)), my = std::max(my, (k >> kBits) & mask), mz = std::max(mz, k & mask);
-    const int by = std::bit_width(my), bz = std::bit_width(mz);
-    const int bits = std::bit_width(mx) + by + bz;
-    dense_.resize(n), dense_tmp_.resize(n), order_tmp_.resize(n);
-    for (size_t k = 0; k < n; ++k) {
-      const uint64_t key = key_[order_[k]];
-      dense_[k] = ((key >> (2 * kBits)) << (by + bz)) | (((key >> kBits) & mask) << bz) | (key & mask);
+    const int by = std::bit_width(grid_max_[1]), bz = std::bit_width(grid_max_[2]);
+    const int bits = std::bit_width(grid_max_[0]) + by + bz;
+    uint64_t* const dense = dense_.data();
+    uint64_t* const tmp = dense_tmp_.data();
+    uint32_t* const otmp = order_tmp_.data();
+    uint32_t* const o = order_.data();
+    for (size_t k = b; k < e; ++k) {
+      const uint64_t key = key_[o[k]];
+      dense[k] = ((key >> (2 * kBits)) << (by + bz)) | (((key >> kBits) & mask) << bz) | (key & mask);
     }
-    std::vector<uint32_t> count(size_t(1) << kDigit);
+    uint32_t count[kBuckets];
+    bool in_tmp = false;
     for (int shift = 0; shift < bits; shift += kDigit) {
-      std::fill(count.begin(), count.end(), 0u);
-      const uint64_t digit = (uint64_t(1) << kDigit) - 1;
-      for (size_t k = 0; k < n; ++k) ++count[(dense_[k] >> shift) & digit];
-      uint32_t sum = 0;
+      uint64_t* const from = in_tmp ? tmp : dense;
+      uint64_t* const to = in_tmp ? dense : tmp;
+      uint32_t* const ofrom = in_tmp ? otmp : o;
+      uint32_t* const oto = in_tmp ? o : otmp;
+      std::fill(count, count + kBuckets, 0u);
+      const uint64_t digit = kBuckets - 1;
+      for (size_t k = b; k < e; ++k) ++count[(from[k] >> shift) & digit];
+      uint32_t sum = uint32_t(b);
       for (auto& c : count) sum += c, c = sum - c;  // exclusive prefix sums: each digit's start
-      for (size_t k = 0; k < n; ++k) {
-        const uint32_t to = count[(dense_[k] >> shift) & digit]++;
-        dense_tmp_[to] = dense_[k], order_tmp_[to] = order_[k];
+      for (size_t k = b; k < e; ++k) {
+        const uint32_t at = count[(from[k] >> shift) & digit]++;
+        to[at] = from[k], oto[at] = ofrom[k];
       }
-      dense_.swap(dense_tmp_), order_.swap(order_tmp_);
+      in_tmp = !in_tmp;
     }
+    if (in_tmp) std::copy(otmp + b, otmp + e, o + b);
   }
 
   // Renumbers the particles into the cell order of the last build (new k = old order_[k]).
@@ -376,10 +472,13 @@ class LinkedCells final : public Engine {
   std::vector<uint32_t> order_, cell_start_, col_cell_, col_nbr_;
   std::vector<uint64_t> dense_, dense_tmp_;  // radix sort (and renumbering) scratch
   std::vector<uint32_t> order_tmp_;
+  uint64_t grid_max_[3] = {0, 0, 0};       // the largest cell coordinate on each axis
+  int parts_ = 1;                          // a rebuild's parts, and their particles
+  std::vector<long> bound_;
   Particles::PermuteScratch permute_scratch_;  // renumbering reuses its buffers
-  std::vector<size_t> count_;
   std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
-  std::vector<PairVec> found_;
+  std::vector<PairVec> found_, grouped_;           // each part's pairs, and grouped by owner
+  std::vector<std::vector<size_t>> per_first_;     // each part's counting sort
   PairVec pairs_;  // the sorted list handed to PairList::rebuild_from
 };
 

@@ -1,7 +1,9 @@
 // The linked-cell collider must list every pair the brute-force reference finds, on 10^4
-// random polydisperse spheres at several densities, with and without a skin, and keep doing so
-// while particles move (Verlet skin: no rebuild until someone moved more than skin/2).
+// random polydisperse spheres at several densities, with and without a skin, on 1 to 3
+// threads, and keep doing so while particles move (Verlet skin: no rebuild until someone moved
+// more than skin/2).
 #include <catch2/catch.hpp>
+#include <omp.h>
 
 #include <algorithm>
 #include <array>
@@ -97,8 +99,14 @@ TEST_CASE("linked cells and brute force find identical pair sets", "[collider]")
   REQUIRE(ref.size() > n / 100);  // enough pairs to be a meaningful comparison
   REQUIRE(within(bf, reach) == ref);  // the brute force lists exactly the pairs within reach
 
+  // Each thread of a rebuild takes a range of particle indices; these are in random order in
+  // space, so every thread's cells interleave with every other's.
+  const int threads = GENERATE(1, 2, 3);
+  INFO(threads << " threads");
+  omp_set_num_threads(threads);
   Simulation lc = make_sim(parts, "collider.linked_cells", skin_ratio, reach);
   collider(lc).step(lc);
+  omp_set_num_threads(omp_get_num_procs());
   const std::vector<P> got = listed(lc);
   check_sorted_unique(got);
   CHECK(within(lc, reach) == ref);
@@ -127,6 +135,9 @@ TEST_CASE("linked-cell Verlet list stays complete while particles move", "[colli
   Particles parts = random_spheres(n, phi, 99);
   const double r_max = *std::max_element(parts.radius.begin(), parts.radius.end());
   const double skin = skin_ratio * r_max;
+  const int threads = GENERATE(1, 3);
+  INFO(threads << " threads");
+  omp_set_num_threads(threads);
 
   Simulation bf = make_sim(parts, "collider.brute_force", 0.0, reach);
   Simulation lc = make_sim(parts, "collider.linked_cells", skin_ratio, reach);
@@ -165,6 +176,7 @@ TEST_CASE("linked-cell Verlet list stays complete while particles move", "[colli
   }
   CHECK(rebuilds >= 2);
   CHECK(rebuilds <= 3);
+  omp_set_num_threads(omp_get_num_procs());
 }
 
 TEST_CASE("sort_every renumbers the particles into cell order from the first build on",
