@@ -4,42 +4,110 @@ namespace agglo {
 
 namespace {
 uint64_t key(uint32_t i, uint32_t j) { return (uint64_t(i) << 32) | j; }
+using PairVec = std::vector<std::pair<uint32_t, uint32_t>>;
+
+// The merge of the new pairs [nb, ne) (sorted) with the old table's [ob, oe): the union of the
+// new pairs and the bonded old ones (bonded pairs always survive, whatever the collider saw),
+// each with its old index (-1: new), in order: keep(i, j, from, bonded) for each.
+template <class Keep>
+void merge(const PairVec& pairs, size_t nb, size_t ne, const PairList& old, size_t ob, size_t oe,
+           const Keep& keep) {
+  const uint32_t *first = old.first.data(), *second = old.second.data();
+  const uint8_t* bonded = old.bonded.data();
+  size_t o = ob;
+  for (size_t k = nb; k < ne; ++k) {
+    const uint64_t want = key(pairs[k].first, pairs[k].second);
+    if (k > 0 && want == key(pairs[k - 1].first, pairs[k - 1].second)) continue;  // duplicate
+    for (; o < oe && key(first[o], second[o]) < want; ++o)
+      if (bonded[o]) keep(first[o], second[o], int64_t(o), uint8_t(1));
+    if (o < oe && key(first[o], second[o]) == want) {
+      keep(pairs[k].first, pairs[k].second, int64_t(o), bonded[o]);
+      ++o;
+    } else {
+      keep(pairs[k].first, pairs[k].second, int64_t(-1), uint8_t(0));
+    }
+  }
+  for (; o < oe; ++o)
+    if (bonded[o]) keep(first[o], second[o], int64_t(o), uint8_t(1));
+}
 }  // namespace
 
 void PairList::rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t n_particles) {
   rebuild_from(pairs, n_particles);
 }
 
-void PairList::rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles) {
+void PairList::rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles,
+                            const std::vector<long>* parts) {
+  if (parts && parts->size() > 2 && merge_in_parts(pairs, *parts)) {
+    pairs.clear();
+    invalidate_index(n_particles);
+    return;
+  }
   // A collider that hands its pairs sorted (both of ours do) costs one linear merge here.
   if (!std::is_sorted(pairs.begin(), pairs.end())) std::sort(pairs.begin(), pairs.end());
-  // One merge of the new pairs with the old table: the union of the new pairs and the bonded
-  // old ones (bonded pairs always survive, whatever the collider saw), each with its old index.
-  const size_t old = size();
   new_first_.clear(), new_second_.clear(), from_.clear(), bonded_scratch_.clear();
-  auto keep = [&](uint32_t i, uint32_t j, int64_t from, uint8_t b) {
+  merge(pairs, 0, pairs.size(), *this, 0, size(), [&](uint32_t i, uint32_t j, int64_t from, uint8_t b) {
     new_first_.push_back(i), new_second_.push_back(j), from_.push_back(from);
     bonded_scratch_.push_back(b);
-  };
-  size_t o = 0;
-  for (size_t k = 0; k < pairs.size(); ++k) {
-    const uint64_t want = key(pairs[k].first, pairs[k].second);
-    if (k > 0 && want == key(pairs[k - 1].first, pairs[k - 1].second)) continue;  // duplicate
-    for (; o < old && key(first[o], second[o]) < want; ++o)
-      if (bonded[o]) keep(first[o], second[o], int64_t(o), 1);
-    if (o < old && key(first[o], second[o]) == want) {
-      keep(pairs[k].first, pairs[k].second, int64_t(o), bonded[o]);
-      ++o;
-    } else {
-      keep(pairs[k].first, pairs[k].second, -1, 0);
-    }
-  }
-  for (; o < old; ++o)
-    if (bonded[o]) keep(first[o], second[o], int64_t(o), 1);
+  });
   pairs.clear();
   first.swap(new_first_), second.swap(new_second_), bonded.swap(bonded_scratch_);
   for (auto& [name, s] : states_) s->remap_ascending(from_);  // the merge keeps the old order
   invalidate_index(n_particles);
+}
+
+// rebuild_from's merge with part q taking the new and old pairs whose first particle lies in
+// [parts[q], parts[q + 1]): each part counts its pairs, then writes them and moves their
+// states (into a new array: in place, a part could overwrite a state the next one has yet to
+// read) after the parts before it. False, with nothing changed, if the pairs are not sorted.
+bool PairList::merge_in_parts(const PairVec& pairs, const std::vector<long>& parts) {
+  const int np = int(parts.size()) - 1;
+  if (np > ThreadTeam::kMaxThreads) return false;
+  struct Part {
+    size_t nb, ne, ob, oe;  // its new and old pairs
+    size_t at, count;       // where its merged pairs go, and how many
+    bool sorted;
+  } part[ThreadTeam::kMaxThreads];
+  auto& team = ThreadTeam::instance();
+  team.run(np, [&](int q) {
+    Part& t = part[q];
+    auto new_at = [&](long c) {
+      return size_t(std::lower_bound(pairs.begin(), pairs.end(), c, [](const auto& pr, long v) { return long(pr.first) < v; }) -
+                    pairs.begin());
+    };
+    auto old_at = [&](long c) {
+      return size_t(std::lower_bound(first.begin(), first.end(), c, [](uint32_t f, long v) { return long(f) < v; }) -
+                    first.begin());
+    };
+    t.nb = q == 0 ? 0 : new_at(parts[size_t(q)]);
+    t.ne = q == np - 1 ? pairs.size() : new_at(parts[size_t(q) + 1]);
+    t.ob = q == 0 ? 0 : old_at(parts[size_t(q)]);
+    t.oe = q == np - 1 ? size() : old_at(parts[size_t(q) + 1]);
+    // Sorted within the part and up to the next part's first pair: all parts so means all
+    // sorted.
+    t.sorted = t.nb <= t.ne && std::is_sorted(pairs.begin() + long(t.nb), pairs.begin() + long(std::min(t.ne + 1, pairs.size())));
+    t.count = 0;
+    if (t.sorted) merge(pairs, t.nb, t.ne, *this, t.ob, t.oe, [&](uint32_t, uint32_t, int64_t, uint8_t) { ++t.count; });
+  });
+  size_t m = 0;
+  for (int q = 0; q < np; ++q) {
+    if (!part[q].sorted) return false;
+    part[q].at = m, m += part[q].count;
+  }
+  new_first_.resize(m), new_second_.resize(m), from_.resize(m), bonded_scratch_.resize(m);
+  for (auto& [name, s] : states_) s->remap_prepare(m);
+  team.run(np, [&](int q) {
+    const Part& t = part[q];
+    size_t at = t.at;
+    merge(pairs, t.nb, t.ne, *this, t.ob, t.oe, [&](uint32_t i, uint32_t j, int64_t from, uint8_t b) {
+      new_first_[at] = i, new_second_[at] = j, from_[at] = from, bonded_scratch_[at] = b;
+      ++at;
+    });
+    for (auto& [name, s] : states_) s->remap_part(from_, t.at, t.at + t.count);
+  });
+  first.swap(new_first_), second.swap(new_second_), bonded.swap(bonded_scratch_);
+  for (auto& [name, s] : states_) s->remap_commit();
+  return true;
 }
 
 void PairList::invalidate_index(size_t n_particles) {

@@ -56,6 +56,11 @@ class PairStateBase {
   // The same for a `from` whose entries >= 0 increase strictly (a rebuild: pairs kept in
   // their order, some dropped, some new), done in place.
   virtual void remap_ascending(const std::vector<int64_t>& from) = 0;
+  // remap(from, nullptr) in parts that may run in parallel: size the new array for m pairs,
+  // fill new indices [begin, end) (reading only the old array), then make it the array.
+  virtual void remap_prepare(size_t m) = 0;
+  virtual void remap_part(const std::vector<int64_t>& from, size_t begin, size_t end) = 0;
+  virtual void remap_commit() = 0;
   virtual const std::type_info& type() const = 0;
   // Checkpoints: "bytes", "boost" or "" (cannot be saved); element size; the array as bytes,
   // and back (load() throws agglo::Error if the bytes do not fit).
@@ -72,23 +77,21 @@ class PairState final : public PairStateBase {
   std::vector<T> data;
   // A state type with a flip() member is told when its pair's particles swap roles.
   void remap(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped) override {
+    remap_prepare(from.size());
+    // In parallel for large tables (a pure copy: the same result on any number of threads).
+    parallel_pieces(long(from.size()), 4096, [&](int, long b, long e) { fill(from, flipped, size_t(b), size_t(e)); });
+    remap_commit();
+  }
+  void remap_prepare(size_t m) override {
     // Into the spare array of the last remap (no allocation, no fresh pages once sizes settle:
     // it is reserved with room for the table to grow).
-    if (spare_.capacity() < from.size()) spare_.reserve(from.size() + from.size() / 8);
-    spare_.resize(from.size());
-    const long m = long(from.size());
-    // In parallel for large tables (a pure copy: the same result on any number of threads).
-    parallel_for(m, 4096, [&](long k) {
-      if (from[size_t(k)] < 0) {
-        spare_[size_t(k)] = T{};
-        return;
-      }
-      spare_[size_t(k)] = std::move(data[size_t(from[size_t(k)])]);
-      if constexpr (requires(T& t) { t.flip(); })
-        if (flipped && (*flipped)[size_t(k)]) spare_[size_t(k)].flip();
-    });
-    data.swap(spare_);
+    if (spare_.capacity() < m) spare_.reserve(m + m / 8);
+    spare_.resize(m);
   }
+  void remap_part(const std::vector<int64_t>& from, size_t begin, size_t end) override {
+    fill(from, nullptr, begin, end);
+  }
+  void remap_commit() override { data.swap(spare_); }
   void remap_ascending(const std::vector<int64_t>& from) override {
     // In place, so a rebuild moves each state once within one array (no second array to
     // write, which costs a read of every line first). Two passes, so that no state is
@@ -137,6 +140,17 @@ class PairState final : public PairStateBase {
   }
 
  private:
+  void fill(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped, size_t begin, size_t end) {
+    for (size_t k = begin; k < end; ++k) {
+      if (from[k] < 0) {
+        spare_[k] = T{};
+        continue;
+      }
+      spare_[k] = std::move(data[size_t(from[k])]);
+      if constexpr (requires(T& t) { t.flip(); })
+        if (flipped && (*flipped)[k]) spare_[k].flip();
+    }
+  }
   std::vector<T> spare_;
 };
 
@@ -152,8 +166,11 @@ class PairList {
   // currently bonded pair; states follow their pair. Rebuilds the per-particle index.
   void rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t n_particles);
   // The same, working in the caller's array (its contents are used up, its capacity is kept
-  // for the next build: a collider that rebuilds often then does not allocate).
-  void rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles);
+  // for the next build: a collider that rebuilds often then does not allocate). With `parts`
+  // (ascending particle indices from 0 to n_particles, one part per thread), each part merges
+  // the pairs whose first particle lies in it, in parallel; the result is the same.
+  void rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles,
+                    const std::vector<long>* parts = nullptr);
 
   // Per-pair state of type T under `key`, created on first use, sized like the table.
   template <class T>
@@ -193,6 +210,7 @@ class PairList {
 
  private:
   void invalidate_index(size_t n_particles);  // the table changed: new generation, index stale
+  bool merge_in_parts(const std::vector<std::pair<uint32_t, uint32_t>>& pairs, const std::vector<long>& parts);
   void reindex() const;
   std::map<std::string, std::unique_ptr<PairStateBase>> states_;
   // The per-particle index, built on demand (only parallel force gathers need it).

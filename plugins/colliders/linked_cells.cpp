@@ -330,7 +330,7 @@ class LinkedCells final : public Engine {
           for (long w = k; w > r0 && pairs_[size_t(w)].second < pairs_[size_t(w) - 1].second; --w)
             std::swap(pairs_[size_t(w)], pairs_[size_t(w) - 1]);
     });
-    sim.scene.pairs.rebuild_from(pairs_, n);
+    sim.scene.pairs.rebuild_from(pairs_, n, parts_ > 1 ? &bound_ : nullptr);
     generation_ = sim.scene.pairs.generation();
     ref_.resize(n);
     each_part([&](int, long b, long e) { std::copy(p.pos.begin() + b, p.pos.begin() + e, ref_.begin() + b); });

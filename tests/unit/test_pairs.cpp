@@ -204,3 +204,54 @@ TEST_CASE("in-place remap of a rebuild equals the copying remap", "[pairs]") {
     }
   }
 }
+
+TEST_CASE("a rebuild merged in parts equals the serial one", "[pairs]") {
+  // Random old tables (some pairs bonded, each with a state naming its pair) rebuilt from random
+  // new lists, serially and in parts of particles (given as the collider gives them, one part
+  // per thread; some parts empty); then unsorted input, which the parts refuse and the serial
+  // merge sorts.
+  std::mt19937_64 rng(5);
+  const uint32_t n = 60;
+  auto random_pairs = [&](size_t count) {
+    std::vector<P> v;
+    for (size_t c = 0; c < count; ++c) {
+      const uint32_t i = uint32_t(rng() % n), j = uint32_t(rng() % n);
+      if (i != j) v.emplace_back(std::min(i, j), std::max(i, j));
+    }
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    return v;
+  };
+  for (int trial = 0; trial < 100; ++trial) {
+    const std::vector<P> old = random_pairs(rng() % 200), fresh = random_pairs(rng() % 200);
+    std::vector<long> parts = {0};
+    for (int q = 1 + int(rng() % 4); q > 0; --q) parts.push_back(long(rng() % (n + 1)));
+    parts.push_back(n);
+    std::sort(parts.begin(), parts.end());
+    INFO("trial " << trial << ": " << old.size() << " -> " << fresh.size() << " pairs, " << parts.size() - 1 << " parts");
+    PairList serial, in_parts;
+    for (PairList* pl : {&serial, &in_parts}) {
+      pl->rebuild(old, n);
+      auto& st = pl->state<Tagged>("t");
+      for (size_t k = 0; k < pl->size(); ++k) {
+        pl->bonded[k] = uint8_t(k % 3 == 0);
+        st[k].tag = int(k), st[k].a = pl->first[k], st[k].b = pl->second[k];
+      }
+    }
+    std::vector<P> a = fresh, b = fresh;
+    serial.rebuild_from(a, n);
+    in_parts.rebuild_from(b, n, &parts);
+    REQUIRE(pairs_of(in_parts) == pairs_of(serial));
+    REQUIRE(in_parts.bonded == serial.bonded);
+    const auto &s1 = serial.state<Tagged>("t"), &s2 = in_parts.state<Tagged>("t");
+    for (size_t k = 0; k < serial.size(); ++k) {
+      REQUIRE(s2[k].tag == s1[k].tag);
+      if (s1[k].tag >= 0) REQUIRE((s1[k].a == serial.first[k] && s1[k].b == serial.second[k]));
+    }
+  }
+  PairList pl;
+  std::vector<P> unsorted = {{3, 4}, {0, 1}, {1, 2}};
+  const std::vector<long> parts = {0, 2, 5};
+  pl.rebuild_from(unsorted, 5, &parts);
+  CHECK(pairs_of(pl) == std::vector<P>{{0, 1}, {1, 2}, {3, 4}});
+}
