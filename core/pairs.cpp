@@ -103,7 +103,7 @@ bool PairList::merge_in_parts(const PairVec& pairs, const std::vector<long>& par
       new_first_[at] = i, new_second_[at] = j, from_[at] = from, bonded_scratch_[at] = b;
       ++at;
     });
-    for (auto& [name, s] : states_) s->remap_part(from_, t.at, t.at + t.count);
+    for (auto& [name, s] : states_) s->remap_part(from_, nullptr, t.at, t.at + t.count);
   });
   first.swap(new_first_), second.swap(new_second_), bonded.swap(bonded_scratch_);
   for (auto& [name, s] : states_) s->remap_commit();
@@ -136,10 +136,13 @@ size_t PairList::bonded_count() const {
   return c;
 }
 
-void PairList::renumber(const std::vector<uint32_t>& order, size_t n) {
+void PairList::renumber(const std::vector<uint32_t>& order, size_t n, const std::vector<long>* parts) {
   // (All scratch is kept between calls: a run that renumbers often touches no fresh pages.)
   new_index_.resize(order.size());
-  for (size_t k = 0; k < order.size(); ++k) new_index_[order[k]] = uint32_t(k);
+  parallel_for(long(order.size()), 4096, [&](long k) { new_index_[order[size_t(k)]] = uint32_t(k); }, parts);
+  if (parts && parts->size() > 2 && parts->size() <= size_t(ThreadTeam::kMaxThreads) + 1 &&
+      parts->front() == 0 && parts->back() == long(n))
+    return renumber_in_parts(n, *parts);
   const size_t m = size();
   renamed_.resize(m), swapped_.resize(m);
   start_.assign(n + 1, 0);
@@ -169,6 +172,87 @@ void PairList::renumber(const std::vector<uint32_t>& order, size_t n) {
   }
   bonded.swap(bonded_scratch_);
   for (auto& [name, s] : states_) s->remap(from_, &flipped_);
+  invalidate_index(n);
+}
+
+// renumber() with part q ordering the pairs whose new first particle lies in [parts[q],
+// parts[q + 1]): first each part renames the old pairs whose first particle lies there (those
+// it gave its particles, mostly) and groups them by the part of their new first particle; then
+// each part counting-sorts the pairs it was given, as the serial code does, after those of the
+// parts before it.
+void PairList::renumber_in_parts(size_t n, const std::vector<long>& parts) {
+  const int np = int(parts.size()) - 1;
+  const size_t m = size();
+  auto owner = [&](uint32_t i) {
+    int q = 0;
+    while (q + 1 < np && long(i) >= parts[size_t(q) + 1]) ++q;
+    return q;
+  };
+  renamed_.resize(m), swapped_.resize(m), order_.resize(m);
+  grouped_.resize(size_t(np));
+  size_t group_at[ThreadTeam::kMaxThreads][ThreadTeam::kMaxThreads + 1];  // [q][r]: start
+  auto& team = ThreadTeam::instance();
+  team.run(np, [&](int q) {
+    auto old_at = [&](long c) {
+      return size_t(std::lower_bound(first.begin(), first.end(), c, [](uint32_t f, long v) { return long(f) < v; }) -
+                    first.begin());
+    };
+    const size_t k0 = q == 0 ? 0 : old_at(parts[size_t(q)]), k1 = q == np - 1 ? m : old_at(parts[size_t(q) + 1]);
+    size_t* const at = group_at[q];
+    std::fill(at, at + np + 1, 0);
+    for (size_t k = k0; k < k1; ++k) {
+      const uint32_t a = new_index_[first[k]], b = new_index_[second[k]];
+      swapped_[k] = a > b;
+      renamed_[k] = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
+      ++at[owner(renamed_[k].first) + 1];
+    }
+    for (int r = 0; r < np; ++r) at[r + 1] += at[r];
+    auto& mine = grouped_[size_t(q)];
+    mine.resize(k1 - k0);
+    size_t fill[ThreadTeam::kMaxThreads];
+    std::copy(at, at + np, fill);
+    for (size_t k = k0; k < k1; ++k) mine[fill[owner(renamed_[k].first)]++] = uint32_t(k);
+  });
+  size_t pairs_of[ThreadTeam::kMaxThreads + 1];
+  pairs_of[0] = 0;
+  for (int r = 0; r < np; ++r) {
+    size_t c = 0;
+    for (int q = 0; q < np; ++q) c += group_at[q][r + 1] - group_at[q][r];
+    pairs_of[r + 1] = pairs_of[r] + c;
+  }
+  from_.resize(m), bonded_scratch_.resize(m), flipped_.resize(m);
+  start_.resize(n + size_t(np));  // part r's counts in [parts[r] + r, parts[r + 1] + r]
+  for (auto& [name, s] : states_) s->remap_prepare(m);
+  team.run(np, [&](int r) {
+    const size_t b = size_t(parts[size_t(r)]), e = size_t(parts[size_t(r) + 1]);
+    uint32_t* const start = start_.data() + b + size_t(r);  // start[i - b]: particle i's next slot
+    std::fill(start, start + (e - b) + 1, 0u);
+    for (int q = 0; q < np; ++q)
+      for (size_t g = group_at[q][r]; g < group_at[q][r + 1]; ++g) ++start[renamed_[grouped_[size_t(q)][g]].first - b + 1];
+    start[0] = uint32_t(pairs_of[r]);
+    for (size_t i = 0; i < e - b; ++i) start[i + 1] += start[i];
+    for (int q = 0; q < np; ++q)
+      for (size_t g = group_at[q][r]; g < group_at[q][r + 1]; ++g) {
+        const uint32_t k = grouped_[size_t(q)][g];
+        order_[start[renamed_[k].first - b]++] = k;
+      }
+    // start[i - b] is now the end of particle i's run.
+    for (size_t i = 0, r0 = pairs_of[r]; i < e - b; r0 = start[i], ++i)
+      for (size_t k = r0 + 1; k < start[i]; ++k)
+        for (size_t w = k; w > r0 && renamed_[order_[w]].second < renamed_[order_[w - 1]].second; --w)
+          std::swap(order_[w], order_[w - 1]);
+    for (size_t k = pairs_of[r]; k < pairs_of[r + 1]; ++k) {
+      const uint32_t o = order_[k];
+      from_[k] = int64_t(o);
+      first[k] = renamed_[o].first;  // (no part reads first[] any more)
+      second[k] = renamed_[o].second;
+      bonded_scratch_[k] = bonded[o];
+      flipped_[k] = swapped_[o];
+    }
+    for (auto& [name, s] : states_) s->remap_part(from_, &flipped_, pairs_of[r], pairs_of[r + 1]);
+  });
+  bonded.swap(bonded_scratch_);
+  for (auto& [name, s] : states_) s->remap_commit();
   invalidate_index(n);
 }
 

@@ -56,10 +56,11 @@ class PairStateBase {
   // The same for a `from` whose entries >= 0 increase strictly (a rebuild: pairs kept in
   // their order, some dropped, some new), done in place.
   virtual void remap_ascending(const std::vector<int64_t>& from) = 0;
-  // remap(from, nullptr) in parts that may run in parallel: size the new array for m pairs,
+  // remap() in parts that may run in parallel: size the new array for m pairs,
   // fill new indices [begin, end) (reading only the old array), then make it the array.
   virtual void remap_prepare(size_t m) = 0;
-  virtual void remap_part(const std::vector<int64_t>& from, size_t begin, size_t end) = 0;
+  virtual void remap_part(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped,
+                          size_t begin, size_t end) = 0;
   virtual void remap_commit() = 0;
   virtual const std::type_info& type() const = 0;
   // Checkpoints: "bytes", "boost" or "" (cannot be saved); element size; the array as bytes,
@@ -88,8 +89,9 @@ class PairState final : public PairStateBase {
     if (spare_.capacity() < m) spare_.reserve(m + m / 8);
     spare_.resize(m);
   }
-  void remap_part(const std::vector<int64_t>& from, size_t begin, size_t end) override {
-    fill(from, nullptr, begin, end);
+  void remap_part(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped, size_t begin,
+                  size_t end) override {
+    fill(from, flipped, begin, end);
   }
   void remap_commit() override { data.swap(spare_); }
   void remap_ascending(const std::vector<int64_t>& from) override {
@@ -204,13 +206,17 @@ class PairList {
   const std::map<std::string, std::unique_ptr<PairStateBase>>& states() const { return states_; }
   void restore(std::vector<uint32_t> first, std::vector<uint32_t> second,
                std::vector<uint8_t> bonded, size_t n_particles);
-  // Renumbers particles after Particles::permute(order) (new k = old order[k]).
-  void renumber(const std::vector<uint32_t>& order, size_t n_particles);
+  // Renumbers particles after Particles::permute(order) (new k = old order[k]). With `parts`
+  // (as for rebuild_from, in new indices), each part orders the pairs whose new first
+  // particle lies in it, in parallel; the result is the same.
+  void renumber(const std::vector<uint32_t>& order, size_t n_particles,
+                const std::vector<long>* parts = nullptr);
   void clear();
 
  private:
   void invalidate_index(size_t n_particles);  // the table changed: new generation, index stale
   bool merge_in_parts(const std::vector<std::pair<uint32_t, uint32_t>>& pairs, const std::vector<long>& parts);
+  void renumber_in_parts(size_t n_particles, const std::vector<long>& parts);
   void reindex() const;
   std::map<std::string, std::unique_ptr<PairStateBase>> states_;
   // The per-particle index, built on demand (only parallel force gathers need it).
@@ -222,6 +228,7 @@ class PairList {
   std::vector<uint8_t> bonded_scratch_, swapped_, flipped_;
   std::vector<uint32_t> new_first_, new_second_, new_index_, start_, order_;
   std::vector<std::pair<uint32_t, uint32_t>> renamed_;
+  std::vector<std::vector<uint32_t>> grouped_;  // renumber_in_parts: each part's pairs by destination
   uint64_t generation_ = 0;
 };
 

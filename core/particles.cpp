@@ -44,10 +44,11 @@ namespace {
 // v in the new order, gathered into `buf`, which then holds v's old array (the next field of
 // the same type reuses it). In parallel for large scenes (a pure copy).
 template <class T>
-void apply(std::vector<T>& v, const std::vector<uint32_t>& order, std::vector<T>& buf) {
+void apply(std::vector<T>& v, const std::vector<uint32_t>& order, std::vector<T>& buf,
+           const std::vector<long>* cuts) {
   const long n = long(order.size());
   buf.resize(size_t(n));
-  parallel_for(n, 4096, [&](long k) { buf[size_t(k)] = v[order[size_t(k)]]; });
+  parallel_for(n, 4096, [&](long k) { buf[size_t(k)] = v[order[size_t(k)]]; }, cuts);
   v.swap(buf);
 }
 }  // namespace
@@ -57,12 +58,12 @@ void Particles::permute(const std::vector<uint32_t>& order) {
   permute(order, scratch);
 }
 
-void Particles::permute(const std::vector<uint32_t>& order, PermuteScratch& s) {
-  for (auto* v : {&pos, &vel, &angvel, &force, &torque}) apply(*v, order, s.vec3);
-  if (prev_force.size() == order.size()) apply(prev_force, order, s.vec3);
-  apply(orient, order, s.quat);
-  for (auto* v : {&radius, &mass, &inertia}) apply(*v, order, s.real);
-  for (auto* v : {&material, &group}) apply(*v, order, s.int32);
+void Particles::permute(const std::vector<uint32_t>& order, PermuteScratch& s, const std::vector<long>* cuts) {
+  for (auto* v : {&pos, &vel, &angvel, &force, &torque}) apply(*v, order, s.vec3, cuts);
+  if (prev_force.size() == order.size()) apply(prev_force, order, s.vec3, cuts);
+  apply(orient, order, s.quat, cuts);
+  for (auto* v : {&radius, &mass, &inertia}) apply(*v, order, s.real, cuts);
+  for (auto* v : {&material, &group}) apply(*v, order, s.int32, cuts);
 }
 
 void Particles::clear() { *this = Particles{}; }

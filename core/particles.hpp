@@ -37,7 +37,9 @@ struct Particles {
   };
   // Reorders every field: new index k holds old particle order[k].
   void permute(const std::vector<uint32_t>& order);
-  void permute(const std::vector<uint32_t>& order, PermuteScratch& scratch);
+  // (With `cuts`, parallel_pieces' cuts of the new indices: each thread gathers its piece.)
+  void permute(const std::vector<uint32_t>& order, PermuteScratch& scratch,
+               const std::vector<long>* cuts = nullptr);
   // Removes every particle.
   void clear();
   double total_mass() const;

@@ -445,14 +445,19 @@ class LinkedCells final : public Engine {
     sort_pending_ = false;
     auto& p = sim.scene.particles;
     if (order_.size() != p.size()) return;
-    p.permute(order_, permute_scratch_);
-    sim.scene.pairs.renumber(order_, p.size());
+    // In parts of the new indices (the cell order, whose stretches the threads' particles
+    // mostly are).
+    set_parts(long(p.size()), sim.scene.particle_cuts);
+    const std::vector<long>* parts = parts_ > 1 ? &bound_ : nullptr;
+    p.permute(order_, permute_scratch_, parts);
+    sim.scene.pairs.renumber(order_, p.size(), parts);
     auto& r = permute_scratch_.vec3;  // (permute() leaves its buffers free for reuse)
     r.resize(ref_.size());
-    for (size_t k = 0; k < order_.size(); ++k) r[k] = ref_[order_[k]];
-    ref_.swap(r);
     dense_tmp_.resize(key_.size());
-    for (size_t k = 0; k < order_.size(); ++k) dense_tmp_[k] = key_[order_[k]];
+    each_part([&](int, long b, long e) {
+      for (long k = b; k < e; ++k) r[size_t(k)] = ref_[order_[size_t(k)]], dense_tmp_[size_t(k)] = key_[order_[size_t(k)]];
+    });
+    ref_.swap(r);
     key_.swap(dense_tmp_);
     std::iota(order_.begin(), order_.end(), 0u);
     generation_ = sim.scene.pairs.generation();

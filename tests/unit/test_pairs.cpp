@@ -255,3 +255,50 @@ TEST_CASE("a rebuild merged in parts equals the serial one", "[pairs]") {
   pl.rebuild_from(unsorted, 5, &parts);
   CHECK(pairs_of(pl) == std::vector<P>{{0, 1}, {1, 2}, {3, 4}});
 }
+
+TEST_CASE("a renumbering in parts equals the serial one", "[pairs]") {
+  // Random tables (states naming their pairs, some bonded) renumbered by random permutations,
+  // serially and in random parts of the new indices: the same table, bonded flags and states,
+  // each state flipped where its pair's particles swapped roles.
+  std::mt19937_64 rng(8);
+  const uint32_t n = 50;
+  for (int trial = 0; trial < 100; ++trial) {
+    std::vector<P> v;
+    for (size_t c = rng() % 150; c > 0; --c) {
+      const uint32_t i = uint32_t(rng() % n), j = uint32_t(rng() % n);
+      if (i != j) v.emplace_back(std::min(i, j), std::max(i, j));
+    }
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    std::vector<uint32_t> order(n);
+    for (uint32_t k = 0; k < n; ++k) order[k] = k;
+    std::shuffle(order.begin(), order.end(), rng);
+    std::vector<long> parts = {0};
+    for (int q = 1 + int(rng() % 4); q > 0; --q) parts.push_back(long(rng() % (n + 1)));
+    parts.push_back(n);
+    std::sort(parts.begin(), parts.end());
+    INFO("trial " << trial << ": " << v.size() << " pairs, " << parts.size() - 1 << " parts");
+    PairList serial, in_parts;
+    for (PairList* pl : {&serial, &in_parts}) {
+      pl->rebuild(v, n);
+      auto& st = pl->state<Tagged>("t");
+      for (size_t k = 0; k < pl->size(); ++k) {
+        pl->bonded[k] = uint8_t(k % 3 == 0);
+        st[k].tag = int(k), st[k].a = pl->first[k], st[k].b = pl->second[k];
+      }
+    }
+    serial.renumber(order, n);
+    in_parts.renumber(order, n, &parts);
+    REQUIRE(pairs_of(in_parts) == pairs_of(serial));
+    REQUIRE(in_parts.bonded == serial.bonded);
+    const auto &s1 = serial.state<Tagged>("t"), &s2 = in_parts.state<Tagged>("t");
+    for (size_t k = 0; k < serial.size(); ++k) {
+      REQUIRE(s2[k].tag == s1[k].tag);
+      REQUIRE(s2[k].flips == s1[k].flips);
+      // The state's particles, renamed, are the pair's (a flip swapped them where needed).
+      std::vector<uint32_t> inverse(n);
+      for (uint32_t q = 0; q < n; ++q) inverse[order[q]] = q;
+      REQUIRE((inverse[s2[k].a] == in_parts.first[k] && inverse[s2[k].b] == in_parts.second[k]));
+    }
+  }
+}
