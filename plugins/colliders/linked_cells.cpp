@@ -4,28 +4,29 @@
 // particles). Cells are kept as a sorted array of packed cell keys, so memory follows the
 // particles, not the size of the domain.
 //
-// A rebuild (docs/performance.md):
+// A rebuild (docs/performance.md) runs in parts, one per thread, each owning a range of
+// particle indices (a slab of cells once the particles are renumbered into cell order):
 //  1. every particle's cell key; the particle order sorted by key, starting from the previous
-//     build's order (particles move little between builds, so an insertion sort is O(N); a
-//     radix sort when many cross cells, as a translating aggregate's do);
-//  2. the occupied cells as (key, first particle) runs, and the particles' positions and radii
-//     copied in that order (contiguous reads in the pair search);
-//  3. the columns of cells (same x, y) and each column's 4 forward neighbour columns;
-//  4. for every cell, its own particles and those of the 13 forward neighbour cells (the half
-//     shell: the next cell of its own column, and 3 consecutive keys in each neighbour
-//     column, found by a cursor per neighbour column), so every candidate pair is tested
-//     once; columns are shared among threads;
-//  5. the pairs ordered by (first, second) with a counting sort, handed to PairList::rebuild
-//     already sorted (no O(M log M) sort there).
+//     build's order: each part its stretch (particles move little between builds, so an
+//     insertion sort is O(N); a radix sort when many cross cells, as a translating aggregate's
+//     do), then the stretches merged where they interleave;
+//  2. the occupied cells as (key, first particle) runs and the columns of cells (same x, y),
+//     and the particles' positions and radii copied in cell order (contiguous reads in the
+//     pair search);
+//  3. each column's 4 forward neighbour columns;
+//  4. for every cell of a part's columns, its own particles and those of the 13 forward
+//     neighbour cells (the half shell: the next cell of its own column, and 3 consecutive keys
+//     in each neighbour column, found by a cursor per neighbour column), so every candidate
+//     pair is tested once;
+//  5. the pairs ordered by (first, second) with a counting sort, each part those whose first
+//     particle it owns, handed to PairList::rebuild_from already sorted and in those parts.
 // Optionally (sort_every > 0) the particles themselves are renumbered into cell order after the
 // first build and then every sort_every builds, so that the pairs' particles are close in
-// memory (Particles::permute + PairList::renumber, at the start of a step, before any other
-// engine looks at the step).
+// memory (Particles::permute + PairList::renumber, in the same parts, at the start of a step,
+// before any other engine looks at the step).
 #include <algorithm>
-#include <atomic>
 #include <bit>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <numeric>
 
