@@ -191,32 +191,63 @@ class AdhesiveFriction final : public Engine {
   // The parts' ranges of pair blocks, moved to equal times as the run goes.
   PartBalance balance_;
   std::vector<size_t> whole_;  // a serial evaluation's one range
-  // Which part owns each particle when part p takes the pair blocks [cuts[p], cuts[p + 1]):
-  // one pass over the pairs, and one more for the window of pairs touching shared particles.
-  // (Shared particles lie near a cut: the window is a few slabs of cells' worth of pairs.)
+  // Which part owns each particle when part p takes the pair blocks [cuts[p], cuts[p + 1]),
+  // in those parts (the pair table's stretches each thread wrote in the collider's rebuild):
+  // part p settles the particles from the first one of its pairs to the next part's. First it
+  // marks the particles of its own pairs that lie there and lists those that lie elsewhere;
+  // then it settles the ones the other parts listed in its range; then it finds, among its
+  // pairs, those touching a shared particle (near a cut: a few slabs of cells' worth).
   void assign_owners(const PairList& pairs, size_t n, const std::vector<size_t>& cuts) {
     if (pairs.generation() == owner_generation_ && n == owner_n_ && cuts == owner_cuts_) return;
     owner_generation_ = pairs.generation(), owner_n_ = n, owner_cuts_ = cuts;
     const size_t m = pairs.size();
+    const int parts = int(cuts.size()) - 1;
     const uint32_t *first = pairs.first.data(), *second = pairs.second.data();
-    owner_.assign(n, kNoPair);
-    for (size_t part = 0; part + 1 < cuts.size(); ++part) {
-      const size_t k_end = std::min(m, cuts[part + 1] * kBlock);
-      for (size_t k = cuts[part] * kBlock; k < k_end; ++k)
+    auto pair_at = [&](int part) { return std::min(m, cuts[size_t(part)] * kBlock); };
+    auto particle_at = [&](int part) {
+      return part == 0 ? size_t(0) : part == parts ? n : pair_at(part) < m ? size_t(first[pair_at(part)]) : n;
+    };
+    owner_.resize(n);
+    elsewhere_.resize(size_t(parts));
+    bool stale[ThreadTeam::kMaxThreads] = {};  // a part's pair naming a particle beyond n
+    auto& team = ThreadTeam::instance();
+    team.run(parts, [&](int part) {
+      const size_t lo = particle_at(part), hi = particle_at(part + 1);
+      std::fill(owner_.begin() + long(lo), owner_.begin() + long(hi), kNoPair);
+      auto& away = elsewhere_[size_t(part)];
+      away.clear();
+      for (size_t k = pair_at(part); k < pair_at(part + 1); ++k)
         for (const uint32_t x : {first[k], second[k]}) {
-          if (x >= n) throw Error("pair table out of date (no collider before the law?)", kKey);
-          int8_t& o = owner_[x];
-          if (o == kNoPair) o = int8_t(part);
-          else if (o != int8_t(part)) o = kShared;
+          if (x >= n) stale[part] = true;
+          else if (x < lo || x >= hi) away.push_back(x);
+          else owner_[x] = int8_t(part);  // (only this part writes here: a store, no test)
         }
-    }
+    });
+    if (std::any_of(stale, stale + parts, [](bool s) { return s; }))
+      throw Error("pair table out of date (no collider before the law?)", kKey);
+    team.run(parts, [&](int part) {
+      const size_t lo = particle_at(part), hi = particle_at(part + 1);
+      for (int other = 0; other < parts; ++other)
+        for (const uint32_t x : elsewhere_[size_t(other)])
+          if (x >= lo && x < hi) {
+            int8_t& o = owner_[x];
+            o = o == kNoPair || o == int8_t(other) ? int8_t(other) : kShared;
+          }
+    });
+    size_t window[ThreadTeam::kMaxThreads][2];
+    team.run(parts, [&](int part) {
+      size_t a = m, b = 0;
+      for (size_t k = pair_at(part); k < pair_at(part + 1); ++k)
+        if (owner_[first[k]] == kShared || owner_[second[k]] == kShared) a = std::min(a, k), b = k + 1;
+      window[part][0] = a, window[part][1] = b;
+    });
     shared_lo_ = m, shared_hi_ = 0;
-    for (size_t k = 0; k < m; ++k)
-      if (owner_[first[k]] == kShared || owner_[second[k]] == kShared)
-        shared_lo_ = std::min(shared_lo_, k), shared_hi_ = k + 1;
+    for (int part = 0; part < parts; ++part)
+      shared_lo_ = std::min(shared_lo_, window[part][0]), shared_hi_ = std::max(shared_hi_, window[part][1]);
     if (shared_lo_ > shared_hi_) shared_lo_ = shared_hi_ = 0;
     out_.resize(shared_hi_ - shared_lo_);
   }
+  std::vector<std::vector<uint32_t>> elsewhere_;  // assign_owners: each part's particles outside its range
   std::vector<std::array<double, 5>> dis_;   // per block: connection, rolling, sliding, twisting, viscous
   // Elapsed time since the last evaluation is dt if begin_step() ran in between (a regular
   // step), 0 otherwise (the evaluation of the initial forces in Simulation::setup, a repeated
