@@ -62,7 +62,7 @@ void PairList::rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, s
 // read) after the parts before it. False, with nothing changed, if the pairs are not sorted.
 bool PairList::merge_in_parts(const PairVec& pairs, const std::vector<long>& parts) {
   const int np = int(parts.size()) - 1;
-  if (np > ThreadTeam::kMaxThreads) return false;
+  if (np > ThreadTeam::kMaxThreads || !std::is_sorted(parts.begin(), parts.end())) return false;
   struct Part {
     size_t nb, ne, ob, oe;  // its new and old pairs
     size_t at, count;       // where its merged pairs go, and how many
@@ -141,7 +141,7 @@ void PairList::renumber(const std::vector<uint32_t>& order, size_t n, const std:
   new_index_.resize(order.size());
   parallel_for(long(order.size()), 4096, [&](long k) { new_index_[order[size_t(k)]] = uint32_t(k); }, parts);
   if (parts && parts->size() > 2 && parts->size() <= size_t(ThreadTeam::kMaxThreads) + 1 &&
-      parts->front() == 0 && parts->back() == long(n))
+      parts->front() == 0 && parts->back() == long(n) && std::is_sorted(parts->begin(), parts->end()))
     return renumber_in_parts(n, *parts);
   const size_t m = size();
   renamed_.resize(m), swapped_.resize(m);
