@@ -9,7 +9,7 @@
 //  1. every particle's cell key; the particle order sorted by key, starting from the previous
 //     build's order: each part its stretch (particles move little between builds, so an
 //     insertion sort is O(N); a radix sort when many cross cells, as a translating aggregate's
-//     do), then the stretches merged where they interleave;
+//     do), then the stretches merged where they interleave (cell_order.hpp);
 //  2. the occupied cells as (key, first particle) runs and the columns of cells (same x, y),
 //     and the particles' positions and radii copied in cell order (contiguous reads in the
 //     pair search);
@@ -25,7 +25,6 @@
 // memory (Particles::permute + PairList::renumber, in the same parts, at the start of a step,
 // before any other engine looks at the step).
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -34,12 +33,11 @@
 #include "core/parallel.hpp"
 #include "core/registry.hpp"
 #include "core/simulation.hpp"
+#include "plugins/colliders/cell_order.hpp"
 
 namespace agglo {
 namespace {
 
-constexpr int kBits = 21;  // bits per axis in a packed cell key
-constexpr int64_t kMaxCell = (int64_t(1) << kBits) - 2;
 // Below this many particles a parallel loop (the per-step check, a rebuild's parts) costs
 // more in thread wake-ups than it saves.
 constexpr long kParallelMin = 1024;
@@ -99,11 +97,35 @@ class LinkedCells final : public Engine {
   void rebuild(Simulation& sim) {
     const auto& p = sim.scene.particles;
     const size_t n = p.size();
-    const long nl = long(n);
-    set_parts(nl, sim.scene.particle_cuts);
+    set_parts(long(n), sim.scene.particle_cuts);
+    const double reach = cell_keys(p, sim.reach());
+    auto& cells = cell_order_;
+    if (cells.order.size() != n) {
+      cells.order.resize(n);
+      std::iota(cells.order.begin(), cells.order.end(), 0u);
+    }
+    cells.prepare(n);
+    each_part([&](int, long b, long e) { cells.sort_stretch(key_, grid_max_, size_t(b), size_t(e)); });
+    cells.merge_stretches(key_, bound_);
+    bin(p);
+    link_columns();
+    search(reach);
+    order_pairs();
+    sim.scene.pairs.rebuild_from(pairs_, n, parts_ > 1 ? &bound_ : nullptr);
+    generation_ = sim.scene.pairs.generation();
+    ref_.resize(n);
+    each_part([&](int, long b, long e) { std::copy(p.pos.begin() + b, p.pos.begin() + e, ref_.begin() + b); });
+    // Renumber after the first build (a scene read from a file or built by aggregation comes
+    // in no spatial order), then every sort_every builds.
+    if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;
+    ++builds_;
+  }
 
-    // 1. Cell keys (coordinates start at 1, so that "coordinate - 1" never borrows): each
-    // part's corners and largest radius, then its keys, marking a particle outside the grid.
+  // 1. Cell keys (coordinates start at 1, so that "coordinate - 1" never borrows): each part's
+  // corners and largest radius, then its keys, marking a particle outside the grid. Returns
+  // the listing distance beyond touching: the law's reach plus the skin.
+  double cell_keys(const Particles& p, double law_reach) {
+    const long n = long(p.size());
     Vec3 part_lo[ThreadTeam::kMaxThreads], part_hi[ThreadTeam::kMaxThreads];
     double part_r[ThreadTeam::kMaxThreads];
     each_part([&](int q, long b, long e) {
@@ -120,24 +142,24 @@ class LinkedCells final : public Engine {
     for (int q = 0; q < parts_; ++q)
       lo = lo.cwiseMin(part_lo[q]), hi = hi.cwiseMax(part_hi[q]), r_max = std::max(r_max, part_r[q]);
     skin_ = skin_ratio_ * r_max;
-    const double reach = sim.reach() + skin_;
+    const double reach = law_reach + skin_;
     const double h = 2 * r_max + reach;  // a listed pair is never more than one cell apart
     const double inv_h = 1 / h;
     lo -= Vec3::Constant(h);
-    key_.resize(n);
+    key_.resize(size_t(n));
     long part_bad[ThreadTeam::kMaxThreads];  // each part's first particle outside the grid
     each_part([&](int q, long b, long e) {
-      long bad = nl;
+      long bad = n;
       for (long i = b; i < e; ++i) {
         const Vec3 x = (p.pos[size_t(i)] - lo) * inv_h;
         const int64_t cx = int64_t(x.x()), cy = int64_t(x.y()), cz = int64_t(x.z());
-        if (cx >= kMaxCell || cy >= kMaxCell || cz >= kMaxCell) bad = std::min(bad, i);
-        else key_[size_t(i)] = pack(cx, cy, cz);
+        if (cx >= cells::kMaxCell || cy >= cells::kMaxCell || cz >= cells::kMaxCell) bad = std::min(bad, i);
+        else key_[size_t(i)] = cells::pack(cx, cy, cz);
       }
       part_bad[q] = bad;
     });
     const long bad = *std::min_element(part_bad, part_bad + parts_);
-    if (bad < nl)
+    if (bad < n)
       throw Error("scene too wide for the cell grid (particle " + std::to_string(bad) + " is " +
                       format_number((p.pos[size_t(bad)] - lo).norm()) + " m from the others)",
                   "collider.linked_cells",
@@ -145,67 +167,69 @@ class LinkedCells final : public Engine {
     // The largest cell coordinates (the highest corner's, by the same arithmetic as a key).
     const Vec3 top = (hi - lo) * inv_h;
     for (int a = 0; a < 3; ++a) grid_max_[a] = n ? uint64_t(top[a]) : 0;
-    if (order_.size() != n) {
-      order_.resize(n);
-      std::iota(order_.begin(), order_.end(), 0u);
-    }
-    sort_order();
+    return reach;
+  }
 
-    // 2. Occupied cells as (key, first position in cell order) and columns (runs of cells
-    // with the same x, y) as (column key, first cell), and the particles' data in cell order
-    // (padded with kWindow lanes that never touch anything, for the fixed-size windows below):
-    // each part counts its cells and columns, then writes them after the parts before it.
+  // 2. Occupied cells as (key, first position in cell order) and columns (runs of cells with
+  // the same x, y) as (column key, first cell), and the particles' data in cell order (padded
+  // with kWindow lanes that never touch anything, for the fixed-size windows of the search):
+  // each part counts its cells and columns, then writes them after the parts before it.
+  void bin(const Particles& p) {
+    const size_t n = p.size();
+    const uint32_t* const order = cell_order_.order.data();
     for (auto* v : {&sx_, &sy_, &sz_, &sr_}) {
       v->resize(n + kWindow);
       std::fill(v->begin() + long(n), v->end(), std::numeric_limits<double>::quiet_NaN());
     }
-    auto key_at = [&](long k) { return key_[order_[size_t(k)]]; };
-    long cells_of[ThreadTeam::kMaxThreads + 1], cols_of[ThreadTeam::kMaxThreads + 1];
+    auto key_at = [&](long k) { return key_[order[k]]; };
     each_part([&](int q, long b, long e) {
       long cells = 0, cols = 0;
       uint64_t last = b > 0 ? key_at(b - 1) : 0;
       for (long k = b; k < e; ++k) {
-        const uint32_t i = order_[size_t(k)];
+        const uint32_t i = order[k];
         sx_[size_t(k)] = p.pos[i].x(), sy_[size_t(k)] = p.pos[i].y(), sz_[size_t(k)] = p.pos[i].z();
         sr_[size_t(k)] = p.radius[i];
         const uint64_t key = key_[i];
-        if (k == 0 || key != last) ++cells, cols += k == 0 || (key >> kBits) != (last >> kBits);
+        if (k == 0 || key != last) ++cells, cols += k == 0 || (key >> cells::kBits) != (last >> cells::kBits);
         last = key;
       }
-      cells_of[q + 1] = cells, cols_of[q + 1] = cols;
+      cells_of_[q + 1] = cells, cols_of_[q + 1] = cols;
     });
-    cells_of[0] = cols_of[0] = 0;
-    for (int q = 0; q < parts_; ++q) cells_of[q + 1] += cells_of[q], cols_of[q + 1] += cols_of[q];
-    const long nc = cells_of[parts_], ncol = cols_of[parts_];
-    // (Sentinels: a cell with no particles and a key above any real one, so that the cursors
-    // below need no bounds checks, and an empty column at it.)
+    cells_of_[0] = cols_of_[0] = 0;
+    for (int q = 0; q < parts_; ++q) cells_of_[q + 1] += cells_of_[q], cols_of_[q + 1] += cols_of_[q];
+    const long nc = cells_of_[parts_], ncol = cols_of_[parts_];
+    // (Sentinels: a cell with no particles and a key above any real one, so that the search's
+    // cursors need no bounds checks, and an empty column at it.)
     cell_key_.resize(size_t(nc) + 1), cell_start_.resize(size_t(nc) + 1);
     col_key_.resize(size_t(ncol) + 1), col_cell_.resize(size_t(ncol) + 2);
     cell_key_[size_t(nc)] = col_key_[size_t(ncol)] = std::numeric_limits<uint64_t>::max();
     cell_start_[size_t(nc)] = uint32_t(n);
     col_cell_[size_t(ncol)] = col_cell_[size_t(ncol) + 1] = uint32_t(nc);
     each_part([&](int q, long b, long e) {
-      long c = cells_of[q], col = cols_of[q];
+      long c = cells_of_[q], col = cols_of_[q];
       uint64_t last = b > 0 ? key_at(b - 1) : 0;
       for (long k = b; k < e; ++k) {
         const uint64_t key = key_at(k);
         if (k == 0 || key != last) {
-          if (k == 0 || (key >> kBits) != (last >> kBits))
-            col_key_[size_t(col)] = key >> kBits, col_cell_[size_t(col++)] = uint32_t(c);
+          if (k == 0 || (key >> cells::kBits) != (last >> cells::kBits))
+            col_key_[size_t(col)] = key >> cells::kBits, col_cell_[size_t(col++)] = uint32_t(c);
           cell_key_[size_t(c)] = key, cell_start_[size_t(c++)] = uint32_t(k);
         }
         last = key;
       }
     });
+  }
 
-    // 3. Each column's 4 forward neighbour columns (x, y+1), (x+1, y-1), (x+1, y), (x+1, y+1)
-    // by a cursor per direction, which each part starts by a binary search (ncol: none, the
-    // empty column at the sentinel).
+  // 3. Each column's 4 forward neighbour columns (x, y+1), (x+1, y-1), (x+1, y), (x+1, y+1)
+  // by a cursor per direction, which each part starts by a binary search (ncol: none, the
+  // empty column at the sentinel).
+  void link_columns() {
+    const long ncol = cols_of_[parts_];
     col_nbr_.resize(size_t(4 * ncol));
     each_part([&](int q, long, long) {
-      const long c0 = cols_of[q], c1 = cols_of[q + 1];
+      const long c0 = cols_of_[q], c1 = cols_of_[q + 1];
       if (c0 == c1) return;
-      const uint64_t dy = 1, dx = uint64_t(1) << kBits;  // in column-key units
+      const uint64_t dy = 1, dx = uint64_t(1) << cells::kBits;  // in column-key units
       const uint64_t toward[4] = {dy, dx - dy, dx, dx + dy};
       size_t cur[4];
       for (int d = 0; d < 4; ++d)
@@ -218,14 +242,17 @@ class LinkedCells final : public Engine {
           col_nbr_[size_t(4 * c + d)] = col_key_[cur[d]] == want ? uint32_t(cur[d]) : uint32_t(ncol);
         }
     });
+  }
 
-    // 4. Half-shell search over each part's columns: each cell against its own particles, the
-    // next cell of its column, and the cells z-1 .. z+1 of the 4 neighbour columns. The pairs
-    // found, as particles (i < j), grouped by the part that owns i.
+  // 4. Half-shell search over each part's columns: each cell against its own particles, the
+  // next cell of its column, and the cells z-1 .. z+1 of the 4 neighbour columns, for pairs
+  // whose surface gap is at most `reach`. The pairs found, as particles (i < j), grouped by
+  // the part that owns i.
+  void search(double reach) {
     found_.resize(size_t(parts_)), grouped_.resize(size_t(parts_));
-    const uint64_t dy1 = uint64_t(1) << kBits, dx1 = uint64_t(1) << (2 * kBits);
+    const uint64_t dy1 = uint64_t(1) << cells::kBits, dx1 = uint64_t(1) << (2 * cells::kBits);
     const uint64_t column[4] = {dy1, dx1 - dy1, dx1, dx1 + dy1};  // in cell-key units
-    size_t group_at[ThreadTeam::kMaxThreads][ThreadTeam::kMaxThreads + 1];  // [q][r]: start
+    const uint32_t* const order = cell_order_.order.data();
     each_part([&](int q, long, long) {
       // Pairs found, as positions in cell order (mapped to particles at the end).
       auto& mine = found_[size_t(q)];
@@ -253,7 +280,7 @@ class LinkedCells final : public Engine {
           cnt += size_t(dx * dx + dy * dy + dz * dz <= cut * cut);
         }
       };
-      for (long col = cols_of[q]; col < cols_of[q + 1]; ++col) {
+      for (long col = cols_of_[q]; col < cols_of_[q + 1]; ++col) {
         // A cursor per neighbour column, at its first cell. Keys beyond a column's last cell
         // belong to later columns and are larger than any key of it: they stop the cursors.
         size_t cursor[4];
@@ -286,10 +313,10 @@ class LinkedCells final : public Engine {
         }
       }
       // Cell-order positions to particles (i < j), grouped by the part that owns i (stably).
-      size_t* const at = group_at[q];
+      size_t* const at = group_at_[q];
       std::fill(at, at + parts_ + 1, 0);
       for (size_t k = 0; k < cnt; ++k) {
-        const uint32_t i = order_[mine[k].first], j = order_[mine[k].second];
+        const uint32_t i = order[mine[k].first], j = order[mine[k].second];
         mine[k] = {std::min(i, j), std::max(i, j)};
         ++at[owner(mine[k].first) + 1];
       }
@@ -300,15 +327,17 @@ class LinkedCells final : public Engine {
       std::copy(at, at + parts_, fill);
       for (size_t k = 0; k < cnt; ++k) grouped[fill[owner(mine[k].first)]++] = mine[k];
     });
+  }
 
-    // 5. The pairs ordered by (first, second): each part takes those whose first particle it
-    // owns, counting-sorts them by first (the pairs of each thread in turn), then sorts each
-    // particle's (short) run by second, into its stretch of pairs_.
+  // 5. The pairs ordered by (first, second): each part takes those whose first particle it
+  // owns, counting-sorts them by first (the pairs of each thread in turn), then sorts each
+  // particle's (short) run by second, into its stretch of pairs_.
+  void order_pairs() {
     size_t pairs_of[ThreadTeam::kMaxThreads + 1];
     pairs_of[0] = 0;
     for (int r = 0; r < parts_; ++r) {
       size_t m = 0;
-      for (int q = 0; q < parts_; ++q) m += group_at[q][r + 1] - group_at[q][r];
+      for (int q = 0; q < parts_; ++q) m += group_at_[q][r + 1] - group_at_[q][r];
       pairs_of[r + 1] = pairs_of[r] + m;
     }
     pairs_.resize(pairs_of[parts_]);
@@ -317,11 +346,11 @@ class LinkedCells final : public Engine {
       auto& start = per_first_[size_t(r)];  // start[i - b]: particle i's next slot
       start.assign(size_t(e - b) + 1, 0);
       for (int q = 0; q < parts_; ++q)
-        for (size_t k = group_at[q][r]; k < group_at[q][r + 1]; ++k) ++start[grouped_[size_t(q)][k].first - size_t(b) + 1];
+        for (size_t k = group_at_[q][r]; k < group_at_[q][r + 1]; ++k) ++start[grouped_[size_t(q)][k].first - size_t(b) + 1];
       start[0] = pairs_of[r];
       for (long i = 0; i < e - b; ++i) start[size_t(i) + 1] += start[size_t(i)];
       for (int q = 0; q < parts_; ++q)
-        for (size_t k = group_at[q][r]; k < group_at[q][r + 1]; ++k) {
+        for (size_t k = group_at_[q][r]; k < group_at_[q][r + 1]; ++k) {
           const auto& pr = grouped_[size_t(q)][k];
           pairs_[start[pr.first - size_t(b)]++] = pr;
         }
@@ -331,14 +360,6 @@ class LinkedCells final : public Engine {
           for (long w = k; w > r0 && pairs_[size_t(w)].second < pairs_[size_t(w) - 1].second; --w)
             std::swap(pairs_[size_t(w)], pairs_[size_t(w) - 1]);
     });
-    sim.scene.pairs.rebuild_from(pairs_, n, parts_ > 1 ? &bound_ : nullptr);
-    generation_ = sim.scene.pairs.generation();
-    ref_.resize(n);
-    each_part([&](int, long b, long e) { std::copy(p.pos.begin() + b, p.pos.begin() + e, ref_.begin() + b); });
-    // Renumber after the first build (a scene read from a file or built by aggregation comes
-    // in no spatial order), then every sort_every builds.
-    if (sort_every_ && sort_allowed_ && builds_ % sort_every_ == 0) sort_pending_ = true;
-    ++builds_;
   }
 
   // The parts of a rebuild for n particles and the particle loops' cuts (equal parts if they
@@ -362,110 +383,28 @@ class LinkedCells final : public Engine {
     return q;
   }
 
-  // Sorts order_ by key_, stably from the previous order (particles of one cell keep their
-  // order; a stable sort has one result, however it is done): each part its stretch of the
-  // order, then the sorted stretches merged where they interleave (near a cut).
-  void sort_order() {
-    for (auto* v : {&dense_, &dense_tmp_}) v->resize(order_.size());
-    order_tmp_.resize(order_.size());
-    each_part([&](int, long b, long e) {
-      if (!insertion_sort(size_t(b), size_t(e))) radix_sort(size_t(b), size_t(e));
-    });
-    auto by_key = [&](uint32_t a, uint32_t b) { return key_[a] < key_[b]; };
-    uint32_t* const o = order_.data();
-    for (int q = 1; q < parts_; ++q) {
-      // [0, mid) is sorted, and so is [mid, end): merge from the first of the left keys above
-      // the right's first to the first of the right keys not below the left's last.
-      const long mid = bound_[size_t(q)], end = bound_[size_t(q) + 1];
-      if (mid == 0 || mid == end || !by_key(o[mid], o[mid - 1])) continue;
-      uint32_t* const a = std::upper_bound(o, o + mid, o[mid], by_key);
-      uint32_t* const b = std::lower_bound(o + mid, o + end, o[mid - 1], by_key);
-      order_tmp_.resize(size_t(b - a));
-      std::merge(a, o + mid, o + mid, b, order_tmp_.begin(), by_key);
-      std::copy(order_tmp_.begin(), order_tmp_.end(), a);
-    }
-  }
-
-  // Insertion sort of order_[b, e) by key_: O(N) while particles moved little. False (and
-  // half done, which a stable sort may start from) past a budget of moves: a translating
-  // aggregate's particle that crosses a slab of cells jumps a whole slab in this order.
-  bool insertion_sort(size_t b, size_t e) {
-    size_t work = 0;
-    const size_t budget = (e - b) / 2 + 1024;
-    for (size_t k = b + 1; k < e; ++k) {
-      const uint32_t v = order_[k];
-      const uint64_t kv = key_[v];
-      size_t q = k;
-      while (q > b && key_[order_[q - 1]] > kv) order_[q] = order_[q - 1], --q, ++work;
-      order_[q] = v;
-      if (work > budget) return false;
-    }
-    return true;
-  }
-
-  // LSD radix sort of order_[b, e) by key_ (in the same stretch of the scratch): the cell coordinates packed
-  // densely (as many bits per axis as the largest one needs: about 24 in all for 10^5
-  // grains), then 12 bits per counting pass, each stable.
-  void radix_sort(size_t b, size_t e) {
-    constexpr int kDigit = 12;
-    constexpr size_t kBuckets = size_t(1) << kDigit;
-    const uint64_t mask = (uint64_t(1) << kBits) - 1;
-    const int by = std::bit_width(grid_max_[1]), bz = std::bit_width(grid_max_[2]);
-    const int bits = std::bit_width(grid_max_[0]) + by + bz;
-    uint64_t* const dense = dense_.data();
-    uint64_t* const tmp = dense_tmp_.data();
-    uint32_t* const otmp = order_tmp_.data();
-    uint32_t* const o = order_.data();
-    for (size_t k = b; k < e; ++k) {
-      const uint64_t key = key_[o[k]];
-      dense[k] = ((key >> (2 * kBits)) << (by + bz)) | (((key >> kBits) & mask) << bz) | (key & mask);
-    }
-    uint32_t count[kBuckets];
-    bool in_tmp = false;
-    for (int shift = 0; shift < bits; shift += kDigit) {
-      uint64_t* const from = in_tmp ? tmp : dense;
-      uint64_t* const to = in_tmp ? dense : tmp;
-      uint32_t* const ofrom = in_tmp ? otmp : o;
-      uint32_t* const oto = in_tmp ? o : otmp;
-      std::fill(count, count + kBuckets, 0u);
-      const uint64_t digit = kBuckets - 1;
-      for (size_t k = b; k < e; ++k) ++count[(from[k] >> shift) & digit];
-      uint32_t sum = uint32_t(b);
-      for (auto& c : count) sum += c, c = sum - c;  // exclusive prefix sums: each digit's start
-      for (size_t k = b; k < e; ++k) {
-        const uint32_t at = count[(from[k] >> shift) & digit]++;
-        to[at] = from[k], oto[at] = ofrom[k];
-      }
-      in_tmp = !in_tmp;
-    }
-    if (in_tmp) std::copy(otmp + b, otmp + e, o + b);
-  }
-
-  // Renumbers the particles into the cell order of the last build (new k = old order_[k]).
+  // Renumbers the particles into the cell order of the last build (new k = old order[k]).
   void renumber(Simulation& sim) {
     sort_pending_ = false;
     auto& p = sim.scene.particles;
-    if (order_.size() != p.size()) return;
+    std::vector<uint32_t>& order = cell_order_.order;
+    if (order.size() != p.size()) return;
     // In parts of the new indices (the cell order, whose stretches the threads' particles
     // mostly are).
     set_parts(long(p.size()), sim.scene.particle_cuts);
     const std::vector<long>* parts = parts_ > 1 ? &bound_ : nullptr;
-    p.permute(order_, permute_scratch_, parts);
-    sim.scene.pairs.renumber(order_, p.size(), parts);
+    p.permute(order, permute_scratch_, parts);
+    sim.scene.pairs.renumber(order, p.size(), parts);
     auto& r = permute_scratch_.vec3;  // (permute() leaves its buffers free for reuse)
     r.resize(ref_.size());
-    dense_tmp_.resize(key_.size());
+    key_tmp_.resize(key_.size());
     each_part([&](int, long b, long e) {
-      for (long k = b; k < e; ++k) r[size_t(k)] = ref_[order_[size_t(k)]], dense_tmp_[size_t(k)] = key_[order_[size_t(k)]];
+      for (long k = b; k < e; ++k) r[size_t(k)] = ref_[order[size_t(k)]], key_tmp_[size_t(k)] = key_[order[size_t(k)]];
     });
     ref_.swap(r);
-    key_.swap(dense_tmp_);
-    std::iota(order_.begin(), order_.end(), 0u);
+    key_.swap(key_tmp_);
+    std::iota(order.begin(), order.end(), 0u);
     generation_ = sim.scene.pairs.generation();
-  }
-
-  static uint64_t pack(int64_t x, int64_t y, int64_t z) {
-    return (uint64_t(x) << (2 * kBits)) | (uint64_t(y) << kBits) | uint64_t(z);
   }
 
   double skin_ratio_, skin_ = 0;
@@ -474,13 +413,15 @@ class LinkedCells final : public Engine {
   std::vector<Vec3> ref_;  // positions at the last build
   uint64_t generation_ = 0;
   // Scratch kept between builds (no allocation once sizes settle).
-  std::vector<uint64_t> key_, cell_key_, col_key_;
-  std::vector<uint32_t> order_, cell_start_, col_cell_, col_nbr_;
-  std::vector<uint64_t> dense_, dense_tmp_;  // radix sort (and renumbering) scratch
-  std::vector<uint32_t> order_tmp_;
-  uint64_t grid_max_[3] = {0, 0, 0};       // the largest cell coordinate on each axis
-  int parts_ = 1;                          // a rebuild's parts, and their particles
+  std::vector<uint64_t> key_, key_tmp_, cell_key_, col_key_;  // (key_tmp_: renumbering)
+  std::vector<uint32_t> cell_start_, col_cell_, col_nbr_;
+  cells::CellOrder cell_order_;
+  uint64_t grid_max_[3] = {0, 0, 0};  // the largest cell coordinate on each axis
+  int parts_ = 1;                     // a rebuild's parts, and their particles
   std::vector<long> bound_;
+  // Each part's first cell and first column, and [q][r]: where part q's pairs for part r start.
+  long cells_of_[ThreadTeam::kMaxThreads + 1] = {}, cols_of_[ThreadTeam::kMaxThreads + 1] = {};
+  size_t group_at_[ThreadTeam::kMaxThreads][ThreadTeam::kMaxThreads + 1] = {};
   Particles::PermuteScratch permute_scratch_;  // renumbering reuses its buffers
   std::vector<double> sx_, sy_, sz_, sr_;  // positions and radii in cell order (padded)
   std::vector<PairVec> found_, grouped_;           // each part's pairs, and grouped by owner
