@@ -11,8 +11,9 @@ runs, in turn and on that same particle file with the same material, dt and step
     recorders) with OMP_NUM_THREADS = 1 and 2.
 
 Each timing is the minimum over --repeat runs (the machine is shared: noise only adds time);
-the two codes and the thread counts take turns, one run each per round, so that a slow spell
-hits all of them.
+the sizes, the two codes and the thread counts take turns, one run each per round, so that a
+slow spell hits all of them (the ratios, the speed-ups and the cost's variation over N are
+then comparable).
 Prints wall seconds per particle-step, the ratios, and writes a JSON and a markdown table.
 
   /usr/bin/python3 bench/compare_lammps.py [--n 1000 5000 25000 50000] [--steps 2000]
@@ -124,6 +125,16 @@ def targets(rows, threads):
         if best:
             out.append("2 threads vs the faster core's 1 thread (strict): %s" %
                        ", ".join("N=%d: %.2f" % nr for nr in best))
+        # What two threads could gain at best against the faster core's single thread, each
+        # core at the speed its own single thread ran: 1 + t_fast / t_slow (2 for equal cores).
+        bound = [(r["n_particles"], 1 + min(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)) /
+                  max(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)),
+                  min(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)) / cost(r, "agglo", 2))
+                 for r in rows if cost(r, "agglo", 1) and cost(r, "agglo_other_core", 1) and cost(r, "agglo", 2)]
+        if bound:
+            out.append("2 threads, the bound set by the two cores' speeds (1 + t_fast/t_slow) and the "
+                       "share of it reached: %s" % ", ".join("N=%d: %.2f, %.0f %%" % (n, b, 100 * u / b)
+                                                               for n, b, u in bound))
         vs = [(r["n_particles"], cost(r, "lammps", 2) / cost(r, "agglo", 2)) for r in rows
               if cost(r, "lammps", 2) and cost(r, "agglo", 2)]
         if vs:
@@ -135,6 +146,15 @@ def targets(rows, threads):
             out.append("cost linear in N, %d thread(s): max/min = %.3f over N = %s: %s (< 1.2)" % (
                 t, max(cs) / min(cs), "/".join(str(r["n_particles"]) for r in rows),
                 verdict(max(cs) / min(cs) < 1.2)))
+    # The same, round by round: the sizes of one round ran within minutes of each other, so
+    # their spread is the code's, less the machine's drift over the whole run.
+    per_round = [[r["agglo"][1]["all_runs"][k] for r in rows] for k in range(min(
+        len(r["agglo"].get(1, {}).get("all_runs", [])) for r in rows))] if len(rows) > 1 else []
+    if per_round:
+        spreads = sorted(max(c) / min(c) for c in per_round)
+        out.append("cost linear in N, 1 thread, within each round: max/min = %s (median %.3f): %s (< 1.2)" % (
+            ", ".join("%.3f" % x for x in spreads), spreads[len(spreads) // 2],
+            verdict(spreads[len(spreads) // 2] < 1.2)))
     both = [min(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)) for r in rows
             if cost(r, "agglo", 1) and cost(r, "agglo_other_core", 1)]
     if len(both) > 1 and len(both) == len(rows):
@@ -194,13 +214,15 @@ def main(argv=None):
         if not os.path.exists(file):
             run([args.agglo, "run", "bench/make_collision.lua", "n=%d" % n, "file=" + file])
         ntot = 2 * n
-        steps = max(100, min(args.steps, int(args.work / ntot)))
-        res = {"n_per_aggregate": n, "n_particles": ntot, "steps": steps, "agglo": {}, "lammps": {},
-               "agglo_other_core": {}, "core_probes": []}
-        # The two codes and the thread counts take turns, one run each per round, so that a
-        # slow spell of this shared machine hits all of them (the ratios and the speed-ups
-        # are then comparable); each keeps its fastest run (noise only adds time).
-        for k in range(args.repeat):
+        rows.append({"n_per_aggregate": n, "n_particles": ntot, "file": file,
+                     "steps": max(100, min(args.steps, int(args.work / ntot))), "agglo": {}, "lammps": {},
+                     "agglo_other_core": {}, "core_probes": []})
+    # Rounds outermost: in each, every size, code and thread count runs once, so that a slow
+    # spell of this shared machine hits all of them; each keeps its fastest run (noise only
+    # adds time), and every run's cost stays in all_runs, in round order.
+    for k in range(args.repeat):
+        for res in rows:
+            n, file, steps = res["n_per_aggregate"], res["file"], res["steps"]
             probe = core_probe(args)
             if probe:
                 res["core_probes"].append(probe)
@@ -214,16 +236,19 @@ def main(argv=None):
                     r = agglo_timing(args, file, steps, 1, os.path.join(args.out, "agglo_%d_1_other.json" % n),
                                      core=args.other_core)
                     keep_fastest(res["agglo_other_core"], 1, r)
+        print("round %d of %d done (%.0f s, load %.1f)" % (k + 1, args.repeat, time.time() - t_start,
+                                                           os.getloadavg()[0]), flush=True)
+    for res in rows:
+        ntot = res["n_particles"]
         for t in args.threads:
             for code in ("lammps", "agglo", "agglo_other_core"):
                 if t in res[code]:
                     r = res[code][t]
-                    print("N = %6d  %-6s %d thread(s)/rank(s): %.4g us/particle-step (runs: %s; load %.1f)" % (
+                    print("N = %6d  %-6s %d thread(s)/rank(s): %.4g us/particle-step (runs: %s)" % (
                         ntot, code, t, 1e6 * r["seconds_per_particle_step"],
-                        " ".join("%.4g" % (1e6 * x) for x in r["all_runs"]), os.getloadavg()[0]), flush=True)
+                        " ".join("%.4g" % (1e6 * x) for x in r["all_runs"])), flush=True)
         if res["core_probes"]:
             print("N = %6d  vCPUs before each round: %s" % (ntot, "; ".join(probe_text(p) for p in res["core_probes"])))
-        rows.append(res)
 
     # Table.
     lines = ["| N | steps | threads / ranks | agglo (us/particle-step) | LAMMPS (us/particle-step) | "
