@@ -431,7 +431,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   // Monodisperse scenes take the vectorised common path (batch.hpp) first.
   const bool batched = law.mono_ && law.vector_path_;
   const BatchConst bc = batch_constants(law, tau, h);
-  const PairLoop ctx{p, pairs, st, law.mono_ ? &law.mono_c_ : nullptr, &law.m_,
+  const PairLoop ctx{p, pairs, st, law.mono_ ? &law.mono_c_ : nullptr, law.mono_r_, &law.m_,
                      dt, h, tau, tol, first_eval};
 
   // The pair blocks are split into `parts` consecutive ranges (one per thread). A particle

@@ -17,6 +17,8 @@ struct PairLoop {
   PairList& pairs;
   std::vector<ContactState>& st;
   const PairConst* mono;     // the constants of a monodisperse scene, else null
+  double mono_r;             // and its grains' radius (no read of the radii, which the
+                             // vector path never touches and so are rarely in cache)
   const Material* material;  // for a polydisperse pair's constants
   double dt, h, tau, tol;    // step, half step, time since the last evaluation, JKR tolerance
   bool first_eval;           // contacts found now are initial bonds (no connection energy)
@@ -107,7 +109,7 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
   double &dis_c = sums.connection, &dis_r = sums.rolling, &dis_s = sums.sliding,
          &dis_t = sums.twisting, &dis_v = sums.viscous;
   const uint32_t i = pairs.first[k], j = pairs.second[k];
-  const double ri = p.radius[i], rj = p.radius[j];
+  const double ri = ctx.mono ? ctx.mono_r : p.radius[i], rj = ctx.mono ? ctx.mono_r : p.radius[j];
   const Vec3 d = p.pos[i] - p.pos[j];
   const double sum_r = ri + rj;
   if (!pairs.bonded[k]) {
