@@ -13,6 +13,8 @@ class PartBalance {
  public:
   // Evaluations between two moves of the cuts (the time of one evaluation is noisy).
   static constexpr int kEvery = 8;
+  // Imbalance left alone, as a fraction of a part's blocks.
+  static constexpr double kSlack = 0.015;
 
   // Part p of `parts` takes blocks [cuts[p], cuts[p + 1]) of nb; every part gets at least one
   // block while nb >= parts.
@@ -39,12 +41,12 @@ class PartBalance {
 
   // After an evaluation: every kEvery of them, each cut moves halfway (but at least one block)
   // toward where the times measured since the last move, spread evenly over each part's
-  // blocks, would be equal; unless that point lies less than 0.6 of a block away. Closer to
-  // half a block a one-block move trades one imbalance for its mirror image, and such moves
-  // follow the timing noise, each costing the caller a recomputation of what depends on the
-  // cuts. Beyond 0.6 the move shortens the longer part by a fifth of a block or more, which
-  // matters when blocks are few (a small scene: 5 blocks at 2 x 1000 grains, each a fifth of
-  // the work).
+  // blocks, would be equal; unless that point lies less than 0.6 of a block away, or less than
+  // kSlack of the part's blocks. Closer to half a block a one-block move trades one imbalance
+  // for its mirror image; and with many blocks the times of a shared machine scatter by a
+  // percent or so. Moves that follow the timing noise each cost the caller a recomputation of
+  // what depends on the cuts. Beyond 0.6 the move shortens the longer part by a fifth of a
+  // block or more, which matters when blocks are few.
   void rebalance() {
     if (++evals_ < kEvery) return;
     evals_ = 0;
@@ -60,7 +62,7 @@ class PartBalance {
         const double frac = seconds_[p] > 0 ? std::clamp((want - before) / seconds_[p], 0.0, 1.0) : 0.5;
         const double now = double(cut_[q]);
         const double target = double(cut_[p]) + frac * double(cut_[p + 1] - cut_[p]);  // in blocks
-        if (std::fabs(target - now) < 0.6) continue;
+        if (std::fabs(target - now) < std::max(0.6, kSlack * double(cut_[p + 1] - cut_[p]))) continue;
         const double step = 0.5 * (target - now);
         split_[q] = (now + (std::fabs(step) < 1 ? std::copysign(1.0, step) : step)) / double(nb_);
       }

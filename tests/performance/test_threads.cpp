@@ -32,10 +32,13 @@ struct Result {
   std::vector<uint32_t> first, second;
   std::vector<uint8_t> bonded;
   double total = 0, dissipated = 0;
+  std::vector<double> channels;  // each step's dissipated energies (run: ledger_from)
 };
 
-Result run(const Particles& start, int threads, double sort_every, int steps) {
-  omp_set_num_threads(threads);
+// `steps` steps on `threads` threads; with `ledger_from` > 0, the first `ledger_from` steps run
+// on one thread, and then each step's bookings are kept alone (Result::channels, per step).
+Result run(const Particles& start, int threads, double sort_every, int steps, int ledger_from = 0) {
+  omp_set_num_threads(ledger_from > 0 ? 1 : threads);
   auto& reg = Registry::instance();
   Simulation sim;
   sim.scene.particles = start;
@@ -44,14 +47,27 @@ Result run(const Particles& start, int threads, double sort_every, int steps) {
   sim.add(reg.make_engine("law.adhesive_friction", {}));
   sim.add(reg.make_engine("integrator.velocity_verlet", {}));
   RunOptions o;
-  o.steps = uint64_t(steps);
+  o.steps = uint64_t(ledger_from > 0 ? ledger_from : steps);
   sim.run(o);
+  std::vector<double> booked;
+  if (ledger_from > 0) {
+    omp_set_num_threads(threads);
+    o.steps = 1;
+    for (int k = ledger_from; k < steps; ++k) {
+      for (auto& c : sim.scene.energy.channels())
+        if (c.kind == EnergyKind::Dissipated) c.value = 0;
+      sim.run(o);
+      for (const auto& c : sim.scene.energy.channels())
+        if (c.kind == EnergyKind::Dissipated) booked.push_back(c.value);
+    }
+  }
   sim.measure_energy();
   Result r;
   r.p = sim.scene.particles;
   r.first = sim.scene.pairs.first, r.second = sim.scene.pairs.second, r.bonded = sim.scene.pairs.bonded;
   r.total = sim.scene.energy.total();
   r.dissipated = sim.scene.energy.total(EnergyKind::Dissipated);
+  r.channels = booked;
   omp_set_num_threads(omp_get_num_procs());
   return r;
 }
@@ -73,6 +89,7 @@ void require_identical(const Result& a, const Result& b) {
   REQUIRE(a.bonded == b.bonded);
   REQUIRE(std::memcmp(&a.total, &b.total, sizeof(double)) == 0);
   REQUIRE(std::memcmp(&a.dissipated, &b.dissipated, sizeof(double)) == 0);
+  REQUIRE(same_bits(a.channels, b.channels));
 }
 
 }  // namespace
@@ -97,6 +114,18 @@ TEST_CASE("1 and 2 threads give bit-identical collisions", "[performance][thread
     for (auto b : plain.bonded) b2 += b;
     CHECK(b1 == b2);
     CHECK(one.total == Approx(plain.total).epsilon(1e-9));
+  }
+  SECTION("each step's dissipated energies, per mechanism, on 1, 2 and 3 threads") {
+    // Added to a run's total, a difference in the last bits of one step's sum is lost; here
+    // each of 10 steps of the compaction is booked alone. The parts' cuts fall inside the law's
+    // blocks of pairs, so this holds only because the energies are summed exactly
+    // (plugins/laws/adhesive_friction/energy_sums.hpp).
+    const Result one = run(*start, 1, 0, 210, 200), two = run(*start, 2, 0, 210, 200),
+                 three = run(*start, 3, 0, 210, 200);
+    REQUIRE(one.channels.size() == 10 * 5);
+    CHECK(one.dissipated > 0);
+    require_identical(one, two);
+    require_identical(one, three);
   }
   SECTION("a particle count whose halves end inside a vector (2 x 3001 grains)") {
     // A piece of a vectorised loop that ended off a multiple of the vector's width would take

@@ -113,3 +113,36 @@ TEST_CASE("part balance moves a cut when the other core runs slower", "[balance]
   }
   CHECK(pb.cuts(8, 2)[1] == 5);
 }
+
+TEST_CASE("part balance does not follow timing noise of a percent when blocks are many", "[balance]") {
+  // 336 units of 64 pairs (the law at 10^4 grains), equal work, each part's time off by up to
+  // +-1 % at random: equal times are always within a percent of the cut, which PartBalance
+  // leaves alone (kSlack); a real imbalance of 5 % is still followed.
+  const size_t nb = 336;
+  uint64_t seed = 99;
+  auto noise = [&] {
+    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+    return 0.01 * (double(seed >> 11) / double(1ull << 53) * 2 - 1);
+  };
+  PartBalance pb;
+  int moves = 0;
+  std::vector<size_t> last = pb.cuts(nb, 2);
+  for (int k = 0; k < 100 * PartBalance::kEvery; ++k) {
+    const auto& c = pb.cuts(nb, 2);
+    if (c != last) ++moves, last = c;
+    for (int p = 0; p < 2; ++p) pb.record(p, double(c[size_t(p) + 1] - c[size_t(p)]) * (1 + noise()));
+    pb.rebalance();
+  }
+  INFO(moves << " moves of the cut in 100 rebalances");
+  CHECK(moves <= 2);
+  // The second core 10 % slower: the cut moves to within kSlack of equal times.
+  for (int k = 0; k < 40 * PartBalance::kEvery; ++k) {
+    const auto& c = pb.cuts(nb, 2);
+    pb.record(0, double(c[1] - c[0]));
+    pb.record(1, 1.1 * double(c[2] - c[1]));
+    pb.rebalance();
+  }
+  const auto& c = pb.cuts(nb, 2);
+  const double t0 = double(c[1] - c[0]), t1 = 1.1 * double(c[2] - c[1]);
+  CHECK(std::fabs(t0 - t1) / t0 < 2 * PartBalance::kSlack);
+}

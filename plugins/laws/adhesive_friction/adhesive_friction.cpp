@@ -24,6 +24,7 @@
 #include "core/simulation.hpp"
 #include "plugins/laws/adhesive_friction/batch.hpp"
 #include "plugins/laws/adhesive_friction/contact.hpp"
+#include "plugins/laws/adhesive_friction/energy_sums.hpp"
 #include "plugins/laws/adhesive_friction/jkr.hpp"
 #include "plugins/laws/adhesive_friction/scalar_pair.hpp"
 
@@ -32,9 +33,13 @@ namespace {
 
 using namespace adhesive;
 
-// Pairs per block of the parallel loop; energies are summed per block, then over blocks in
-// order, so the booked energies do not depend on the thread count either.
+// Pairs per block of a part's loop (its contacts are listed, evaluated in batches, then their
+// forces added to the particles).
 constexpr size_t kBlock = 512;
+// The parts' ranges are cut at multiples of this many pairs (the units of PartBalance): the
+// energies are summed exactly (energy_sums.hpp) and each pair's forces do not depend on its
+// batch, so a cut can fall anywhere; this only bounds PartBalance's resolution.
+constexpr size_t kCutUnit = 64;
 // Below this many pairs a parallel loop costs more in thread wake-ups than it saves.
 constexpr size_t kParallelPairs = 1024;
 
@@ -203,7 +208,7 @@ class AdhesiveFriction final : public Engine {
     const size_t m = pairs.size();
     const int parts = int(cuts.size()) - 1;
     const uint32_t *first = pairs.first.data(), *second = pairs.second.data();
-    auto pair_at = [&](int part) { return std::min(m, cuts[size_t(part)] * kBlock); };
+    auto pair_at = [&](int part) { return std::min(m, cuts[size_t(part)] * kCutUnit); };
     auto particle_at = [&](int part) {
       return part == 0 ? size_t(0) : part == parts ? n : pair_at(part) < m ? size_t(first[pair_at(part)]) : n;
     };
@@ -248,7 +253,7 @@ class AdhesiveFriction final : public Engine {
     out_.resize(shared_hi_ - shared_lo_);
   }
   std::vector<std::vector<uint32_t>> elsewhere_;  // assign_owners: each part's particles outside its range
-  std::vector<std::array<double, 5>> dis_;   // per block: connection, rolling, sliding, twisting, viscous
+  double per_joule_ = 0;  // energy quanta per joule (energy_sums.hpp), for the smallest pair
   // Elapsed time since the last evaluation is dt if begin_step() ran in between (a regular
   // step), 0 otherwise (the evaluation of the initial forces in Simulation::setup, a repeated
   // call, the warm-up evaluation after a restart).
@@ -271,6 +276,7 @@ class AdhesiveFriction final : public Engine {
     mono_ = rmin == rmax;
     mono_r_ = rmin;
     mono_c_ = m_.make(0.5 * rmin);
+    per_joule_ = quanta_per_joule(mono_c_.c.energy_unit);
     // delta_c grows like R^{1/3}: the largest pair sets the reach.
     reach_ = 1.01 * m_.make(0.5 * rmax).c.delta_c;
   }
@@ -304,6 +310,7 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
   b.xi_crit = c.xi_crit, b.zeta_crit = c.zeta_crit;
   b.tau = tau;
   b.h = h;
+  b.per_joule = law.per_joule_;
   return b;
 }
 
@@ -392,7 +399,7 @@ template <bool Rolling, bool Sliding, bool Twisting, bool Corrections>
 // for the variant with corrections. Returns how many were listed. out[k - k0]: pair k's output.
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections>
 int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchConst& bc,
-                const uint32_t* list, int count, BatchIn& in, BatchOut& bo, BlockSums& sums,
+                const uint32_t* list, int count, BatchIn& in, BatchOut& bo, ExactSums& sums,
                 PairConst& scratch, PairOut* out, size_t k0, uint32_t* slipping) {
   auto& st = ctx.st;
   int ns = 0;
@@ -400,9 +407,7 @@ int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchCon
   for (int q0 = 0; q0 < count; q0 += N) {
     const int lanes = std::min(count - q0, N);
     gather_batch<Viscous, Corrections, N>(law, ctx.p, ctx.pairs, st, list, q0, count, lanes, in);
-    const BatchSums w = evaluate_batch<Rolling, Sliding, Twisting, Viscous, Corrections, N>(bc, in, bo);
-    sums.rolling += w.rolling, sums.sliding += w.sliding, sums.twisting += w.twisting;
-    sums.viscous += w.viscous;
+    sums.add(evaluate_batch<Rolling, Sliding, Twisting, Viscous, Corrections, N>(bc, in, bo));
     for (int l = 0; l < lanes; ++l) {
       const size_t k = list[size_t(q0 + l)];
       if (bo.ok[l] != 0) store_lane<Rolling, Sliding, Twisting, Corrections>(bo, l, st[k], out[k - k0]);
@@ -426,24 +431,26 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const double tol = law.m_.tol;
   constexpr bool kRot = Rolling || Sliding || Twisting;
   const size_t m = pairs.size();
-  const size_t nb = (m + kBlock - 1) / kBlock;
-  law.dis_.assign(nb, {0.0, 0.0, 0.0, 0.0, 0.0});
+  const size_t units = (m + kCutUnit - 1) / kCutUnit;
   // Monodisperse scenes take the vectorised common path (batch.hpp) first.
   const bool batched = law.mono_ && law.vector_path_;
   const BatchConst bc = batch_constants(law, tau, h);
   const PairLoop ctx{p, pairs, st, law.mono_ ? &law.mono_c_ : nullptr, law.mono_r_, &law.m_,
-                     dt, h, tau, tol, first_eval};
+                     dt, h, tau, tol, law.per_joule_, first_eval};
 
-  // The pair blocks are split into `parts` consecutive ranges (one per thread). A particle
-  // whose pairs all lie in one part is that part's own: it adds their forces as it goes, in
+  // The pairs are split into `parts` consecutive ranges (one per thread). A particle whose
+  // pairs all lie in one part is that part's own: it adds their forces as it goes, in
   // ascending pair order. The few particles near a boundary between parts (shared) gather
-  // theirs afterwards from the pairs' outputs, in the same ascending order. So the sums are
-  // those of a serial loop, whatever the number of threads and wherever the ranges are cut
-  // (they follow the parts' measured times: core/part_balance.hpp).
+  // theirs afterwards from the pairs' outputs, in the same ascending order. So the forces are
+  // those of a serial loop, and the energies are exact sums (energy_sums.hpp), whatever the
+  // number of threads and wherever the ranges are cut (they follow the parts' measured times:
+  // core/part_balance.hpp).
   const bool parallel = worth_threads(long(m), long(kParallelPairs));
   const int parts = parallel ? std::min(ThreadTeam::threads(), 64) : 1;  // (owner_ is int8_t)
-  law.whole_.assign({0, nb});
-  const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(nb, parts) : law.whole_;
+  law.whole_.assign({0, units});
+  const std::vector<size_t>& cuts = parallel ? law.balance_.cuts(units, parts) : law.whole_;
+  auto pair_at = [&](int part) { return std::min(m, cuts[size_t(part)] * kCutUnit); };
+  ExactSums part_sums[ThreadTeam::kMaxThreads];
   if (parallel) law.assign_owners(pairs, p.size(), cuts);
   const uint8_t* const bonded = pairs.bonded.data();
   const uint32_t* const first = pairs.first.data();
@@ -452,14 +459,14 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
 
   auto run_part = [&](int part) {
     const double started = parallel ? omp_get_wtime() : 0.0;
-    const long b_begin = long(cuts[size_t(part)]), b_end = long(cuts[size_t(part) + 1]);
-    for (long b = b_begin; b < b_end; ++b) {
-      BlockSums sums;
+    ExactSums sums;
+    const size_t part_end = pair_at(part + 1);
+    for (size_t k_begin = pair_at(part); k_begin < part_end; k_begin += kBlock) {
       PairConst scratch;  // polydisperse scenes: this pair's constants
       BatchIn in;
       BatchOut bo;
       std::array<PairOut, kBlock> o;  // o[k - k_begin] for pair k
-      const size_t k_begin = size_t(b) * kBlock, k_end = std::min(m, size_t(b + 1) * kBlock);
+      const size_t k_end = std::min(part_end, k_begin + kBlock);
       if (!batched) {
         for (size_t k = k_begin; k < k_end; ++k)
           evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
@@ -496,8 +503,8 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         }
         if (!(own_i && own_j)) law.out_[k - law.shared_lo_] = ok;  // for a shared particle's gather
       }
-      law.dis_[size_t(b)] = {sums.connection, sums.rolling, sums.sliding, sums.twisting, sums.viscous};
     }
+    part_sums[part] = sums;
     if (parallel) law.balance_.record(part, omp_get_wtime() - started);
   };
   // The particle loops follow the parts (Scene::particle_cuts): each first particle of a
@@ -508,7 +515,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
     split.assign(size_t(parts) + 1, long(p.size()));
     split[0] = 0;
     for (int q = 1; q < parts; ++q)
-      if (cuts[size_t(q)] * kBlock < m) split[size_t(q)] = long(first[cuts[size_t(q)] * kBlock]);
+      if (pair_at(q) < m) split[size_t(q)] = long(first[pair_at(q)]);
     ThreadTeam::instance().run(parts, run_part);
     law.balance_.rebalance();
   } else {
@@ -534,16 +541,17 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
       }
     }
   }
-  double dis_c = 0, dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
-  for (const auto& x : law.dis_) dis_c += x[0], dis_r += x[1], dis_s += x[2], dis_t += x[3], dis_v += x[4];
+  ExactSums all;
+  for (int q = 0; q < parts; ++q) all.add(part_sums[q]);
   law.evaluated_ = true;
   law.begun_ = false;
   auto& e = sim.scene.energy;
-  e.book(law.ch_dis_c_, dis_c);
-  if constexpr (Rolling) e.book(law.ch_dis_r_, dis_r);
-  if constexpr (Sliding) e.book(law.ch_dis_s_, dis_s);
-  if constexpr (Twisting) e.book(law.ch_dis_t_, dis_t);
-  if constexpr (Viscous) e.book(law.ch_dis_v_, dis_v);
+  auto joules = [&](__int128 q) { return ExactSums::joules(q, law.per_joule_); };
+  e.book(law.ch_dis_c_, joules(all.connection));
+  if constexpr (Rolling) e.book(law.ch_dis_r_, joules(all.rolling));
+  if constexpr (Sliding) e.book(law.ch_dis_s_, joules(all.sliding));
+  if constexpr (Twisting) e.book(law.ch_dis_t_, joules(all.twisting));
+  if constexpr (Viscous) e.book(law.ch_dis_v_, joules(all.viscous));
 }
 
 const Registrar reg{EnginePlugin{

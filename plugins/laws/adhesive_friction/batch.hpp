@@ -14,6 +14,8 @@
 // round-off.
 #include <cstdint>
 
+#include "plugins/laws/adhesive_friction/energy_sums.hpp"
+
 namespace agglo::adhesive {
 
 // Contacts per batch: 64 lanes of ~80 doubles stay in L1.
@@ -48,12 +50,6 @@ struct BatchOut {
   alignas(64) double nix[kBatch], niy[kBatch], niz[kBatch], njx[kBatch], njy[kBatch], njz[kBatch];
 };
 
-// Slip and viscous work of a batch (J); only twisting slips and viscous work occur in the
-// vector path.
-struct BatchSums {
-  double connection, rolling, sliding, twisting, viscous;
-};
-
 // Constants of the batch: one material, one radius (the vector path is for monodisperse
 // scenes), and the step's time constants.
 struct BatchConst {
@@ -64,6 +60,7 @@ struct BatchConst {
   double xi_lim2, zeta_lim2, phi_crit;   // squared yield thresholds (1e-12 margin), twist limit
   double xi_crit, zeta_crit;             // rolling and sliding limits
   double tau, h;                         // elapsed time since the last evaluation, dt/2
+  double per_joule;                      // energy quanta per joule (energy_sums.hpp)
 };
 
 // Plain values (no lambdas capturing by reference, no Eigen, no structs of bools, no struct
@@ -180,9 +177,10 @@ template <bool Rolling, bool Sliding>
 // round differently, and a restart, whose list differs, would not continue bit for bit). The
 // plain variant takes kBatch lanes; the corrections variant fewer, always the same number
 // (its batches hold only the few yielding contacts of a block). Returns the slip and viscous
-// work booked by the ok lanes.
+// work booked by the ok lanes, in quanta (energy_sums.hpp); a lane whose work would not fit
+// below 2^51 quanta (2^11 energy units in one step) is left to the scalar code.
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections, int N = kBatch>
-BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out) {
+BatchQuanta evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOut& out) {
   static_assert(N > 0 && N <= kBatch && N % 8 == 0, "whole vectors of a batch's lanes");
   const BatchConst c = constants;  // a local copy: the stores to `out` cannot alias it
   // Corrections: the corrected lab-frame pointers first, one pass per loop (inside the main
@@ -211,8 +209,8 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
       }
     }
   }
-  double dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;
-#pragma omp simd reduction(+ : dis_r, dis_s, dis_t, dis_v)
+  int64_t q_r = 0, q_s = 0, q_t = 0, q_v = 0;
+#pragma omp simd reduction(+ : q_r, q_s, q_t, q_v)
   for (int l = 0; l < N; ++l) {
     const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
     const double dist = __builtin_sqrt(dx * dx + dy * dy + dz * dz);
@@ -253,7 +251,7 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
     double fx = fjkr * nx, fy = fjkr * ny, fz = fjkr * nz;
     double tix = 0, tiy = 0, tiz = 0, tjx = 0, tjy = 0, tjz = 0;
 
-    double dis_t_l = 0;  // this lane's twisting slip work
+    double dis_r = 0, dis_s = 0, dis_t = 0, dis_v = 0;  // this lane's slip and viscous work
     if constexpr (Rolling || Sliding) {
       // (Every V3 is const and set once: mutable structs in an omp simd loop become per-lane
       // arrays and are not vectorised.)
@@ -286,8 +284,8 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
         const V3 ni_last = turned_back(ni0, wi, c.tau), nj_last = turned_back(nj0, wj, c.tau);
         const V3 xi_prev = c.R * (ni_last + nj_last);
         const V3 zeta_prev = tangential(sliding0(c, n_last, ni_last, nj_last), n_last);
-        if constexpr (Rolling) dis_r += ok & moved ? 0.5 * c.kr * dot(xi_prev + xi, xi_raw - xi) : 0.0;
-        if constexpr (Sliding) dis_s += ok & moved ? 0.5 * c.ks * dot(zeta_prev + zeta, zeta_raw - zeta) : 0.0;
+        if constexpr (Rolling) dis_r = moved ? 0.5 * c.kr * dot(xi_prev + xi, xi_raw - xi) : 0.0;
+        if constexpr (Sliding) dis_s = moved ? 0.5 * c.ks * dot(zeta_prev + zeta, zeta_raw - zeta) : 0.0;
         // The new body-frame pointers (conjugate rotations).
         const V3 bi = rotate(in.qiw[l], -in.qix[l], -in.qiy[l], -in.qiz[l], ni);
         const V3 bj = rotate(in.qjw[l], -in.qjx[l], -in.qjy[l], -in.qjz[l], nj);
@@ -311,7 +309,7 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
       // Twisting slip: the angle is held at +-phi_crit.
       const bool twist = __builtin_fabs(phi_raw) > c.phi_crit;
       const double phic = __builtin_copysign(c.phi_crit, phi_raw);
-      dis_t_l = twist ? 0.5 * c.kt * (in.phi[l] + phic) * (phi_raw - phic) : 0.0;
+      dis_t = twist ? 0.5 * c.kt * (in.phi[l] + phic) * (phi_raw - phic) : 0.0;
       const double phi = twist ? phic : phi_raw;
       const double k = c.kt * phi;
       tix -= k * nx, tiy -= k * ny, tiz -= k * nz;
@@ -323,16 +321,23 @@ BatchSums evaluate_batch(const BatchConst& constants, const BatchIn& in, BatchOu
     out.sx[l] = s;
     out.fvis[l] = fvis;
     out.ftx[l] = fx + fvis * nx, out.fty[l] = fy + fvis * ny, out.ftz[l] = fz + fvis * nz;
-    // Booked only here, once ok is final: a lane that is not ok is booked by the scalar code.
     if constexpr (Viscous) {
       const double rate_half = -(nx * vx + ny * vy + nz * vz);
-      dis_v += ok ? 0.5 * c.tau * (in.fvis[l] + fvis) * rate_half : 0.0;
+      dis_v = 0.5 * c.tau * (in.fvis[l] + fvis) * rate_half;
     }
-    dis_t += ok ? dis_t_l : 0.0;
+    // In quanta, rounded to nearest (adding and subtracting 1.5 * 2^52 does it below 2^51),
+    // then booked once ok is final: a lane that is not ok is booked by the scalar code.
+    constexpr double kRound = 0x1.8p52, kMax = 0x1p51;
+    const double w_r = (dis_r * c.per_joule + kRound) - kRound, w_s = (dis_s * c.per_joule + kRound) - kRound;
+    const double w_t = (dis_t * c.per_joule + kRound) - kRound, w_v = (dis_v * c.per_joule + kRound) - kRound;
+    ok = ok & (__builtin_fabs(w_r) < kMax) & (__builtin_fabs(w_s) < kMax) & (__builtin_fabs(w_t) < kMax) &
+         (__builtin_fabs(w_v) < kMax);
+    q_r += ok ? int64_t(w_r) : 0, q_s += ok ? int64_t(w_s) : 0;
+    q_t += ok ? int64_t(w_t) : 0, q_v += ok ? int64_t(w_v) : 0;
     out.ok[l] = ok ? 1.0 : 0.0;
     if constexpr (!(Rolling || Sliding)) out.slip[l] = 0.0;
   }
-  return {0.0, dis_r, dis_s, dis_t, dis_v};
+  return {q_r, q_s, q_t, q_v};
 }
 
 }  // namespace agglo::adhesive

@@ -8,6 +8,7 @@
 #include "core/particles.hpp"
 #include "core/pairs.hpp"
 #include "plugins/laws/adhesive_friction/contact.hpp"
+#include "plugins/laws/adhesive_friction/energy_sums.hpp"
 
 namespace agglo::adhesive {
 
@@ -21,13 +22,10 @@ struct PairLoop {
                              // vector path never touches and so are rarely in cache)
   const Material* material;  // for a polydisperse pair's constants
   double dt, h, tau, tol;    // step, half step, time since the last evaluation, JKR tolerance
+  double per_joule;          // energy quanta per joule (energy_sums.hpp)
   bool first_eval;           // contacts found now are initial bonds (no connection energy)
 };
 
-// Energies booked by a block of pairs.
-struct BlockSums {
-  double connection = 0, rolling = 0, sliding = 0, twisting = 0, viscous = 0;
-};
 
 // q turned back by the rotation velocity Verlet applied over tau: by |w| tau about w, w being
 // the half-step spin the grain still holds.
@@ -98,16 +96,15 @@ PairOut spring_forces(const PairConst& c, const ContactState& s, const Geometry&
   return o;
 }
 
-// Evaluates pair k into o (left zero for a pair that is not in contact after the evaluation).
+// Evaluates pair k into o (left zero for a pair that is not in contact after the evaluation),
+// adding the energies it books to sums.
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
-void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& scratch, PairOut& o) {
+void evaluate_pair(const PairLoop& ctx, size_t k, ExactSums& sums, PairConst& scratch, PairOut& o) {
   Particles& p = ctx.p;
   PairList& pairs = ctx.pairs;
   std::vector<ContactState>& st = ctx.st;
   const double dt = ctx.dt, h = ctx.h, tau = ctx.tau, tol = ctx.tol;
   const bool first_eval = ctx.first_eval;
-  double &dis_c = sums.connection, &dis_r = sums.rolling, &dis_s = sums.sliding,
-         &dis_t = sums.twisting, &dis_v = sums.viscous;
   const uint32_t i = pairs.first[k], j = pairs.second[k];
   const double ri = ctx.mono ? ctx.mono_r : p.radius[i], rj = ctx.mono ? ctx.mono_r : p.radius[j];
   const Vec3 d = p.pos[i] - p.pos[j];
@@ -119,6 +116,15 @@ void evaluate_pair(const PairLoop& ctx, size_t k, BlockSums& sums, PairConst& sc
       return;
     }
   }
+  // This pair's energies, added to the sums on every way out from here.
+  struct Booking {
+    PairEnergies e;
+    ExactSums& sums;
+    double per_joule;
+    ~Booking() { sums.add(e, per_joule); }
+  } booking{{}, sums, ctx.per_joule};
+  double &dis_c = booking.e.connection, &dis_r = booking.e.rolling, &dis_s = booking.e.sliding,
+         &dis_t = booking.e.twisting, &dis_v = booking.e.viscous;
   const double dist = d.norm(), delta = sum_r - dist;
   ContactState& s = st[k];
   if (!pairs.bonded[k]) {
