@@ -26,7 +26,6 @@ struct PairLoop {
   bool first_eval;           // contacts found now are initial bonds (no connection energy)
 };
 
-
 // q turned back by the rotation velocity Verlet applied over tau: by |w| tau about w, w being
 // the half-step spin the grain still holds.
 inline Quat turned_back(const Quat& q, const Vec3& w, double tau) {
