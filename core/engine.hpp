@@ -1,8 +1,9 @@
 #pragma once
 // An engine is one pluggable step of the loop. Simulation::step() calls, in list order,
-// begin_step() on every engine (the integrator's first half: kick and drift), then clears
-// forces and torques, then step() on every engine (collider, laws, the integrator's closing
-// kick, recorders). Recorders therefore see positions, velocities and forces of one instant
+// begin_step() on every engine, then makes the particle pass (move_piece and observe_piece of
+// every engine, e.g. the integrator's first half kick and drift, then the forces and torques
+// cleared), then calls step() on every engine (collider, laws, the integrator's closing kick,
+// recorders). Recorders therefore see positions, velocities and forces of one instant
 // (a closing kick that no engine observes may wait for the next begin_step: see observes()).
 // Colliders and laws also run step() once inside Simulation::setup() to evaluate the initial
 // forces, so a law's step() must tolerate being called twice at the same scene time (history
@@ -31,6 +32,16 @@ class Engine {
   // (recorders take their first record here).
   virtual void start(Simulation&) {}
   virtual void begin_step(Simulation&) {}
+  // The particle pass: all the per-particle work of a step's start that needs nothing from
+  // other particles, in one pass over each thread's piece of the particles (one hand-out of
+  // work to the threads instead of one per loop). Pieces follow scene.particle_cuts; for each
+  // piece [begin, end), every engine's move_piece runs in list order, then every engine's
+  // observe_piece, then the piece's forces and torques are cleared. Pieces run at once on
+  // different threads: a hook touches only the particles [begin, end) and its own slot
+  // `piece` (< ThreadTeam::kMaxThreads) of a partial result; step() finds the number of
+  // pieces in Simulation::pass_pieces().
+  virtual void move_piece(Simulation&, int piece, long begin, long end) {}
+  virtual void observe_piece(const Simulation&, int piece, long begin, long end) {}
   virtual void step(Simulation&) = 0;
   // At the end of every run (flush files, print a report).
   virtual void finish(Simulation&) {}

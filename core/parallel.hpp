@@ -57,17 +57,4 @@ void parallel_for(long n, long min_items, const Body& body, const std::vector<lo
   }, cuts);
 }
 
-// The largest body(i) over [0, n) (at least `floor`), in pieces as above.
-template <class Body>
-double parallel_max(long n, long min_items, double floor, const Body& body,
-                    const std::vector<long>* cuts = nullptr) {
-  double best[ThreadTeam::kMaxThreads];
-  const int used = parallel_pieces(n, min_items, [&](int p, long begin, long end) {
-    double m = floor;
-    for (long i = begin; i < end; ++i) m = std::max(m, body(i));
-    best[p] = m;
-  }, cuts);
-  return *std::max_element(best, best + used);
-}
-
 }  // namespace agglo

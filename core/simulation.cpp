@@ -1,5 +1,6 @@
 #include "core/simulation.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -68,36 +69,50 @@ void Simulation::setup() {
   for (auto& e : engines_) e->setup(*this);
   // The first half kick needs the forces of the initial configuration (and there is no
   // previous evaluation: its forces are zero).
-  if (keep_prev_force_) scene.particles.prev_force.assign(scene.particles.size(), Vec3::Zero());
-  clear_forces(false);
+  auto& p = scene.particles;
+  if (keep_prev_force_) p.prev_force.assign(p.size(), Vec3::Zero());
+  std::fill(p.force.begin(), p.force.end(), Vec3::Zero());
+  std::fill(p.torque.begin(), p.torque.end(), Vec3::Zero());
   for (auto& e : engines_)
     if (e->kind() == EngineKind::Collider || e->kind() == EngineKind::Law) e->step(*this);
   for (auto& e : engines_) e->start(*this);
 }
 
-void Simulation::clear_forces(bool keep_previous) {
+// Below this many particles the pass runs on one thread: handing out the work would cost
+// more than it saves.
+constexpr long kPassParallelMin = 1024;
+
+void Simulation::particle_pass() {
   auto& p = scene.particles;
-  const long n = long(p.size());
-  if (keep_previous) {
-    p.prev_force.swap(p.force);
-    p.force.resize(size_t(n));
-  }
-  auto clear = [&](long i) {
-    p.force[size_t(i)].setZero();
-    p.torque[size_t(i)].setZero();
-  };
-  // Split like the engines' particle loops, so that each thread clears the forces it will
-  // accumulate (no cache lines moved between cores); a serial fill below that size.
-  parallel_for(n, 1024, clear, &scene.particle_cuts);
+  // With the previous forces kept, the pass clears the spare array, which then becomes the
+  // force array: the forces just used stay, as prev_force, without a copy.
+  if (keep_prev_force_ && p.prev_force.size() != p.size()) p.prev_force.resize(p.size());
+  Vec3* const cleared = (keep_prev_force_ ? p.prev_force : p.force).data();
+  Vec3* const torque = p.torque.data();
+  // The same cuts as the engines' other particle loops, so that each thread clears the
+  // forces it will accumulate (no cache lines moved between cores).
+  pass_pieces_ = parallel_pieces(long(p.size()), kPassParallelMin, [&](int piece, long b, long e) {
+    for (auto& en : engines_) en->move_piece(*this, piece, b, e);
+    for (auto& en : engines_) en->observe_piece(*this, piece, b, e);
+    std::fill(cleared + b, cleared + e, Vec3::Zero());
+    std::fill(torque + b, torque + e, Vec3::Zero());
+  }, &scene.particle_cuts);
+  if (keep_prev_force_) p.prev_force.swap(p.force);
+}
+
+void Simulation::begin_step() {
+  setup();
+  for (auto& e : engines_) e->begin_step(*this);
+  particle_pass();
 }
 
 void Simulation::step() {
   setup();
   if (scene.dt != checked_dt_) check_dt();  // also for single steps, once per new dt
   if (!timing) {
-    for (auto& e : engines_) e->begin_step(*this);
-    clear_forces(keep_prev_force_);
+    begin_step();
     for (auto& e : engines_) e->step(*this);
+    pass_pieces_ = 0;
     return;
   }
   using clock = std::chrono::steady_clock;
@@ -111,16 +126,17 @@ void Simulation::step() {
   double ignore = 0;
   lap(ignore);
   for (size_t k = 0; k < n; ++k) engines_[k]->begin_step(*this), lap(engine_seconds_[k]);
-  clear_forces(keep_prev_force_);
+  particle_pass();
   lap(engine_seconds_[n]);
   for (size_t k = 0; k < n; ++k) engines_[k]->step(*this), lap(engine_seconds_[k]);
+  pass_pieces_ = 0;
 }
 
 std::vector<Simulation::EngineTime> Simulation::timings() const {
   std::vector<EngineTime> t;
   for (size_t k = 0; k < engines_.size(); ++k)
     t.push_back({engines_[k]->name(), k < engine_seconds_.size() ? engine_seconds_[k] : 0.0});
-  t.push_back({"clear_forces", engine_seconds_.size() > engines_.size() ? engine_seconds_.back() : 0.0});
+  t.push_back({"particle_pass", engine_seconds_.size() > engines_.size() ? engine_seconds_.back() : 0.0});
   return t;
 }
 

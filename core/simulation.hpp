@@ -55,8 +55,9 @@ class Simulation {
   // their setup(); a step then swaps the force arrays instead of only zeroing them.
   void keep_previous_forces() { keep_prev_force_ = true; }
 
-  // Wall time spent in each engine (begin_step + step) and in clearing the forces, summed
-  // over the steps made while `timing` was on (two clock reads per engine and step).
+  // Wall time spent in each engine (begin_step + step) and in the particle pass (every
+  // engine's move_piece and observe_piece, and the clearing of the forces), summed over the
+  // steps made while `timing` was on (two clock reads per engine and step).
   bool timing = false;
   struct EngineTime {
     std::string name;
@@ -64,8 +65,15 @@ class Simulation {
   };
   std::vector<EngineTime> timings() const;
 
-  // Runs one step of every engine. Calls setup() first if not done yet.
+  // Runs one step of every engine: begin_step(), then every engine's step(). Calls setup()
+  // first if not done yet.
   void step();
+  // The first phase of a step: every engine's begin_step, then the particle pass (see
+  // Engine::move_piece). Public for tests that call the engines' step() themselves.
+  void begin_step();
+  // The number of pieces of the particle pass made since the last completed step() (0: none,
+  // as in setup()'s initial evaluation).
+  int pass_pieces() const { return pass_pieces_; }
   // Runs until one of the criteria in `o` is met; returns the number of steps made.
   uint64_t run(const RunOptions& o);
   // Stops a running run() after the current step (e.g. from a callback or a signal handler).
@@ -93,17 +101,18 @@ class Simulation {
 
  private:
   void check_dt();
-  void clear_forces(bool keep_previous);
+  void particle_pass();
   bool observed(uint64_t step) const;
   void settle();
   std::vector<std::unique_ptr<Engine>> engines_;
-  std::vector<double> engine_seconds_;  // per engine, then one entry for clear_forces
+  std::vector<double> engine_seconds_;  // per engine, then one entry for the particle pass
   bool set_up_ = false;
   double checked_dt_ = 0;  // the dt last checked against the stability limit
   RunProgress run_;
   volatile bool stop_requested_ = false;
   bool step_unobserved_ = false;
   bool keep_prev_force_ = false;
+  int pass_pieces_ = 0;
 };
 
 }  // namespace agglo

@@ -99,8 +99,10 @@ void BM_Law(benchmark::State& st) {
 void BM_Integrator(benchmark::State& st) {
   auto sim = production(*collision(double(st.range(0))));
   Engine& vv = engine(*sim, EngineKind::Integrator);
+  const long n = long(sim->scene.particles.size());
   for (auto _ : st) {
     vv.begin_step(*sim);
+    vv.move_piece(*sim, 0, 0, n);  // the integrator's part of the particle pass, on one thread
     vv.step(*sim);
   }
   st.counters["ns_per_particle"] = benchmark::Counter(double(sim->scene.particles.size()),

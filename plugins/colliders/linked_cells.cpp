@@ -55,15 +55,24 @@ class LinkedCells final : public Engine {
   void setup(Simulation& sim) override {
     // Renumbering particles at the start of a step is safe only if no law has looked at the
     // step before us (laws keep per-particle scratch computed in begin_step).
-    sort_allowed_ = true;
+    // The particle pass's check of how far particles moved is this step's if no engine
+    // before us in the list can move particles in its step() (a user's function can).
+    sort_allowed_ = true, pass_check_valid_ = true;
     for (const auto& e : sim.engines()) {
       if (e.get() == this) break;
       if (e->kind() == EngineKind::Law || e->kind() == EngineKind::Integrator) sort_allowed_ = false;
+      if (e->kind() == EngineKind::Recorder || e->kind() == EngineKind::Generic) pass_check_valid_ = false;
     }
   }
 
   void begin_step(Simulation& sim) override {
     if (sort_pending_) renumber(sim);
+  }
+
+  // The per-step check, made in the particle pass: the largest squared displacement since
+  // the last build in each piece.
+  void observe_piece(const Simulation& sim, int piece, long b, long e) override {
+    if (ref_.size() == sim.scene.particles.size()) moved2_[piece] = max_moved2(sim.scene.particles, b, e);
   }
 
   void step(Simulation& sim) override {
@@ -77,15 +86,23 @@ class LinkedCells final : public Engine {
     const auto& p = sim.scene.particles;
     if (ref_.size() != p.size() || sim.scene.pairs.generation() != generation_) return true;
     const double limit = 0.25 * skin_ * skin_;  // (skin/2)^2
-    const long n = long(p.size());
+    const int pieces = sim.pass_pieces();
+    if (pieces > 0 && pass_check_valid_) return *std::max_element(moved2_, moved2_ + pieces) > limit;
+    // No pass since the last step (the initial evaluation), or one that may be stale.
+    return max_moved2(p, 0, long(p.size())) > limit;
+  }
+
+  // The largest squared displacement of the particles [b, e) since the last build.
+  double max_moved2(const Particles& p, long b, long e) const {
     const double* x = p.pos.data()->data();
     const double* r = ref_.data()->data();
-    auto moved2 = [&](long i) {
+    double m = 0;
+    for (long i = b; i < e; ++i) {
       const double dx = x[3 * i] - r[3 * i], dy = x[3 * i + 1] - r[3 * i + 1],
                    dz = x[3 * i + 2] - r[3 * i + 2];
-      return dx * dx + dy * dy + dz * dz;
-    };
-    return parallel_max(n, kParallelMin, 0.0, moved2, &sim.scene.particle_cuts) > limit;
+      m = std::max(m, dx * dx + dy * dy + dz * dz);
+    }
+    return m;
   }
 
   // A rebuild runs in parts, one per thread (one part below kParallelMin particles). Part q
@@ -409,7 +426,8 @@ class LinkedCells final : public Engine {
 
   double skin_ratio_, skin_ = 0;
   uint64_t sort_every_ = 0, builds_ = 0;
-  bool sort_allowed_ = true, sort_pending_ = false;
+  bool sort_allowed_ = true, sort_pending_ = false, pass_check_valid_ = true;
+  double moved2_[ThreadTeam::kMaxThreads] = {};  // per piece of the particle pass
   std::vector<Vec3> ref_;  // positions at the last build
   uint64_t generation_ = 0;
   // Scratch kept between builds (no allocation once sizes settle).

@@ -1,9 +1,11 @@
 // Velocity Verlet for translation and rotation of spheres (isotropic inertia).
-// begin_step: half kick with the forces of the previous evaluation, drift, rotate.
+// move_piece (the particle pass): half kick with the forces of the previous evaluation, drift,
+//             rotate.
 // step:       closing half kick with the new forces, advance the clock, check for NaN.
-// Within a run, a step that nothing observes leaves its closing kick to the next begin_step,
-// which then makes both half kicks in the same pass over the particles (the same arithmetic,
-// in the same order, so the same bits); settle() makes a pending kick at the end of a run.
+// Within a run, a step that nothing observes leaves its closing kick to the next particle
+// pass, which then makes both half kicks in one pass over the particles (the same
+// arithmetic, in the same order, so the same bits); settle() makes a pending kick at the end
+// of a run.
 #include <algorithm>
 #include <cmath>
 
@@ -90,27 +92,21 @@ class VelocityVerlet final : public Engine {
     rotational_ = e.channel("kinetic.rotational", EnergyKind::Kinetic);
   }
 
-  void begin_step(Simulation& sim) override {
+  void begin_step(Simulation&) override {
+    closing_now_ = closing_kick_pending_;
+    closing_kick_pending_ = false;
+  }
+
+  void move_piece(Simulation& sim, int, long b, long e) override {
     auto& p = sim.scene.particles;
     const double dt = sim.scene.dt;
-    const long n = long(p.size());
-    if (n == 0) return;
-    const bool closing = closing_kick_pending_;
-    closing_kick_pending_ = false;
-    auto piece = [&](long b, long e) {
-      auto* const pass = closing ? kick_drift_rotate<true> : kick_drift_rotate<false>;
-      return pass(b, e, dt, p.pos[0].data(), p.vel[0].data(), p.angvel[0].data(),
-                               p.orient[0].coeffs().data(), p.force[0].data(), p.torque[0].data(),
-                               p.mass.data(), p.inertia.data());
-    };
-    long turns[ThreadTeam::kMaxThreads];
-    const int pieces = parallel_pieces(n, kParallelMin, [&](int k, long b, long e) { turns[k] = piece(b, e); },
-                                       &sim.scene.particle_cuts);
-    long large_turns = 0;
-    for (int k = 0; k < pieces; ++k) large_turns += turns[k];
+    auto* const pass = closing_now_ ? kick_drift_rotate<true> : kick_drift_rotate<false>;
+    const long large_turns = pass(b, e, dt, p.pos[0].data(), p.vel[0].data(), p.angvel[0].data(),
+                                  p.orient[0].coeffs().data(), p.force[0].data(), p.torque[0].data(),
+                                  p.mass.data(), p.inertia.data());
     if (large_turns == 0) return;
     // The rare large turns, exactly.
-    for (long i = 0; i < n; ++i) {
+    for (long i = b; i < e; ++i) {
       const double wn = p.angvel[i].norm(), ha = 0.5 * wn * dt;
       if (!(ha >= 0.01)) continue;
       const double sa = std::sin(ha) / wn;
@@ -182,6 +178,7 @@ class VelocityVerlet final : public Engine {
   uint64_t check_every_;
   double max_speed_;
   bool closing_kick_pending_ = false;
+  bool closing_now_ = false;  // this step's move_piece makes the pending closing kick too
   size_t translational_ = 0, rotational_ = 0;
 };
 

@@ -218,12 +218,7 @@ TEST_CASE("a repeated law evaluation at the same time changes nothing", "[physic
   auto& p = b->scene.particles;
   for (int s = 0; s < 3000; ++s) {
     a->step();
-    b->setup();
-    for (auto& e : eng) e->begin_step(*b);
-    // What Simulation::step does here: the law asked for the previous forces.
-    p.prev_force.swap(p.force);
-    p.force.assign(p.size(), Vec3::Zero());
-    std::fill(p.torque.begin(), p.torque.end(), Vec3::Zero());
+    b->begin_step();  // what Simulation::step does before the engines' step()
     eng[0]->step(*b);
     law->step(*b);
     const auto f1 = p.force, t1 = p.torque;

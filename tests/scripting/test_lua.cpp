@@ -128,7 +128,7 @@ TEST_CASE("timing accounts each engine's wall time while it is on; sim.pairs cou
   agglo::lua::run_file(L, fixture("timing.lua"));
   CHECK(global_number(L, "pairs") == 1);
   const char* expected[] = {"collider.linked_cells", "law.linear_spring",
-                            "integrator.velocity_verlet", "clear_forces"};
+                            "integrator.velocity_verlet", "particle_pass"};
   lua_getglobal(L, "names");
   lua_getglobal(L, "seconds");
   REQUIRE(luaL_len(L, -2) == 4);

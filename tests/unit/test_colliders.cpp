@@ -82,6 +82,27 @@ void check_sorted_unique(const std::vector<P>& v) {
   for (auto [i, j] : v) REQUIRE(i < j);
 }
 
+// Moves every particle by its own fixed displacement each step: in the particle pass, as an
+// integrator does, or else in step(), as a user's function may.
+class Mover final : public Engine {
+ public:
+  Mover(std::vector<Vec3> step_by, bool in_pass) : by_(std::move(step_by)), in_pass_(in_pass) {}
+  EngineKind kind() const override { return in_pass_ ? EngineKind::Integrator : EngineKind::Generic; }
+  void move_piece(Simulation& sim, int, long b, long e) override {
+    if (in_pass_) move(sim, b, e);
+  }
+  void step(Simulation& sim) override {
+    if (!in_pass_) move(sim, 0, long(by_.size()));
+  }
+
+ private:
+  void move(Simulation& sim, long b, long e) {
+    for (long i = b; i < e; ++i) sim.scene.particles.pos[size_t(i)] += by_[size_t(i)];
+  }
+  std::vector<Vec3> by_;
+  bool in_pass_;
+};
+
 }  // namespace
 
 TEST_CASE("linked cells and brute force find identical pair sets", "[collider]") {
@@ -217,4 +238,43 @@ TEST_CASE("sort_every renumbers the particles into cell order from the first bui
       CHECK(listed(sim) == listed(bf));
     }
   }
+}
+
+TEST_CASE("within Simulation::step the list check sees this step's motion, also after a mover's step()",
+          "[collider]") {
+  // The check is made in the particle pass, after the integrator's drift; an engine before the
+  // collider that moves particles in its step() must make the collider check again itself.
+  const size_t n = 10000;
+  const double reach = 0.1e-7, skin_ratio = 0.2;
+  const bool in_pass = GENERATE(true, false);
+  const int threads = GENERATE(1, 3);
+  INFO((in_pass ? "moved in the pass, " : "moved in step(), ") << threads << " threads");
+  omp_set_num_threads(threads);
+  Particles parts = random_spheres(n, 0.4, 99);
+  const double skin = skin_ratio * *std::max_element(parts.radius.begin(), parts.radius.end());
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> g(0, 1);
+  std::vector<Vec3> by(n);
+  for (auto& d : by) d = 0.12 * skin * Vec3(g(rng), g(rng), g(rng)).normalized();
+
+  Simulation bf = make_sim(parts, "collider.brute_force", 0.0, reach);
+  Simulation lc;
+  lc.scene.particles = parts;
+  lc.scene.dt = 1;
+  lc.add(std::make_unique<Mover>(by, in_pass));
+  lc.add(std::make_unique<ReachLaw>(reach));
+  lc.add(Registry::instance().make_engine("collider.linked_cells", {{"skin", skin_ratio}}));
+  lc.setup();
+  const uint64_t g0 = lc.scene.pairs.generation();
+  for (int step = 1; step <= 6; ++step) {
+    INFO("step " << step);
+    lc.step();
+    bf.scene.particles.pos = lc.scene.particles.pos;
+    collider(bf).step(bf);
+    // 0.48 skin in 4 steps: no rebuild; 0.60 skin in 5: a rebuild, in that very step.
+    if (step <= 4) CHECK(lc.scene.pairs.generation() == g0);
+    if (step == 5) CHECK(lc.scene.pairs.generation() != g0);
+    CHECK(within(lc, reach) == listed(bf));
+  }
+  omp_set_num_threads(omp_get_num_procs());
 }

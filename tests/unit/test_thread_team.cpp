@@ -89,7 +89,7 @@ TEST_CASE("two callers at once both get their loops done", "[unit][threads]") {
   CHECK(sum.load() == 2 * 200 * (5000L * 4999 / 2));
 }
 
-TEST_CASE("parallel_max and parallel_pieces cover 0 .. n - 1 in consecutive pieces", "[unit][threads]") {
+TEST_CASE("parallel_pieces covers 0 .. n - 1 in consecutive pieces", "[unit][threads]") {
   for (int threads : {1, 2, 3}) {
     Threads t(threads);
     const long n = 10007;
@@ -107,7 +107,6 @@ TEST_CASE("parallel_max and parallel_pieces cover 0 .. n - 1 in consecutive piec
     }
     CHECK(last_end == n);
     for (long i = 0; i < n; ++i) REQUIRE(seen[size_t(i)] == 1);
-    CHECK(parallel_max(n, 100, -1.0, [](long i) { return double((i * 7919) % n); }) == double(n - 1));
   }
 }
 
