@@ -100,6 +100,10 @@ void BM_Integrator(benchmark::State& st) {
   auto sim = production(*collision(double(st.range(0))));
   Engine& vv = engine(*sim, EngineKind::Integrator);
   const long n = long(sim->scene.particles.size());
+  // No forces: the same arithmetic, without the grains accelerating for 10^5 iterations
+  // until the integrator's max_speed stops the benchmark.
+  for (auto& f : sim->scene.particles.force) f.setZero();
+  for (auto& t : sim->scene.particles.torque) t.setZero();
   for (auto _ : st) {
     vv.begin_step(*sim);
     vv.move_piece(*sim, 0, 0, n);  // the integrator's part of the particle pass, on one thread

@@ -29,7 +29,7 @@ long kick_drift_rotate(long begin, long end, double dt, double* __restrict x, do
                        double* __restrict w, double* __restrict q, const double* __restrict f,
                        const double* __restrict t, const double* __restrict m,
                        const double* __restrict inertia) {
-  const double h = 0.5 * dt;
+  const double h = 0.5 * dt, hh = h * h;
   long large_turns = 0;
 #pragma omp simd reduction(+ : large_turns)
   for (long i = begin; i < end; ++i) {
@@ -44,14 +44,17 @@ long kick_drift_rotate(long begin, long end, double dt, double* __restrict x, do
     w[a] = wx, w[b] = wy, w[c] = wz;
     x[a] += dt * vx, x[b] += dt * vy, x[c] += dt * vz;
     // Rotation by |omega| dt about omega: the quaternion (cos a/2, sin(a/2) omega/|omega|).
-    // For a/2 < 0.01 (the usual case: |omega| dt ~ 1e-4) by Taylor series, exact to
+    // For a/2 < 0.01 (the usual case: |omega| dt ~ 1e-4) by Taylor series in (a/2)^2, exact to
     // round-off, written as sin(a/2)/|omega| = (dt/2) (1 - (a/2)^2/6 ...) so that omega = 0
-    // needs no test; a larger turn is left to the caller (the identity here).
-    const double ha = h * std::sqrt(wx * wx + wy * wy + wz * wz), h2 = ha * ha;
-    const bool small = ha < 0.01;
+    // needs no test; a larger turn is left to the caller (the identity here). No square root
+    // and no division (the series' coefficients are reciprocals): at 8 lanes they cost more
+    // than all the rest of the loop.
+    const double h2 = hh * (wx * wx + wy * wy + wz * wz);
+    const bool small = h2 < 1e-4;
     large_turns += small ? 0 : 1;
-    const double sa = small ? h * (1 - h2 / 6 * (1 - h2 / 20 * (1 - h2 / 42))) : 0.0;
-    const double rw = small ? 1 - h2 / 2 * (1 - h2 / 12 * (1 - h2 / 30 * (1 - h2 / 56))) : 1.0;
+    const double sa = small ? h * (1 - h2 * (1.0 / 6) * (1 - h2 * (1.0 / 20) * (1 - h2 * (1.0 / 42)))) : 0.0;
+    const double rw =
+        small ? 1 - h2 * 0.5 * (1 - h2 * (1.0 / 12) * (1 - h2 * (1.0 / 30) * (1 - h2 * (1.0 / 56)))) : 1.0;
     const double rx = sa * wx, ry = sa * wy, rz = sa * wz;
     const long k = 4 * i;
     const double ox = q[k], oy = q[k + 1], oz = q[k + 2], ow = q[k + 3];
@@ -60,7 +63,9 @@ long kick_drift_rotate(long begin, long end, double dt, double* __restrict x, do
     const double ny = rw * oy - rx * oz + ry * ow + rz * ox;
     const double nz = rw * oz + rx * oy - ry * ox + rz * ow;
     const double nw = rw * ow - rx * ox - ry * oy - rz * oz;
-    const double inv = 1 / std::sqrt(nx * nx + ny * ny + nz * nz + nw * nw);
+    // |n|^2 = 1 + e with e of the order of round-off: one Newton step towards 1/|n|,
+    // 1 - e/2, is exact to round-off (its error is 3e^2/8), without a square root.
+    const double inv = 1.5 - 0.5 * (nx * nx + ny * ny + nz * nz + nw * nw);
     q[k] = nx * inv, q[k + 1] = ny * inv, q[k + 2] = nz * inv, q[k + 3] = nw * inv;
   }
   return large_turns;

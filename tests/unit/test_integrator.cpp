@@ -264,3 +264,27 @@ TEST_CASE("closing kicks left to the next step give the bits of separate steps",
     CHECK(snapshot(sim.scene.particles) == snapshot(ref29.scene.particles));
   }
 }
+
+TEST_CASE("a free spinning sphere's orientation follows the exact rotation and stays a unit quaternion",
+          "[integrator]") {
+  // Half-turns per step of 5e-4 (the Taylor series of the particle pass) and 0.02 (the exact
+  // rotation for large turns), 2 x 10^4 steps: round-off only, and the norm's one Newton step
+  // per step keeps |q| = 1 to a few ulps.
+  for (const double half_turn : {5e-4, 0.02}) {
+    INFO("half turn per step " << half_turn);
+    Simulation sim;
+    sim.scene.dt = 1e-9;
+    sim.scene.particles.add_sphere(Vec3(0, 0, 0), 1e-7, 1000);
+    const Vec3 w = 2 * half_turn / sim.scene.dt * Vec3(1, -2, 2).normalized();
+    sim.scene.particles.angvel[0] = w;
+    sim.add(Registry::instance().make_engine("integrator.velocity_verlet", {}));
+    const int steps = 20000;
+    RunOptions o;
+    o.steps = steps;
+    sim.run(o);
+    const Quat& q = sim.scene.particles.orient[0];
+    const Quat want(Eigen::AngleAxisd(std::fmod(steps * 2 * half_turn, 4 * M_PI), w.normalized()));
+    CHECK(std::abs(q.norm() - 1) < 1e-14);
+    CHECK(q.angularDistance(want) < 1e-10);
+  }
+}
