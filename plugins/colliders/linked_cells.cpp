@@ -97,7 +97,6 @@ class LinkedCells final : public Engine {
     const double* x = p.pos.data()->data();
     const double* r = ref_.data()->data();
     double m = 0;
-#pragma omp simd reduction(max : m)
     for (long i = b; i < e; ++i) {
       const double dx = x[3 * i] - r[3 * i], dy = x[3 * i + 1] - r[3 * i + 1],
                    dz = x[3 * i + 2] - r[3 * i + 2];
