@@ -4,7 +4,7 @@
 // every engine, e.g. the integrator's first half kick and drift, then the forces and torques
 // cleared), then calls step() on every engine (collider, laws, the integrator's closing kick,
 // recorders). Recorders therefore see positions, velocities and forces of one instant
-// (a closing kick that no engine observes may wait for the next begin_step: see observes()).
+// (a closing kick that no engine observes may wait for the next particle pass: see observes()).
 // Colliders and laws also run step() once inside Simulation::setup() to evaluate the initial
 // forces, so a law's step() must tolerate being called twice at the same scene time (history
 // that integrates over time uses the time elapsed since the law's previous evaluation).
