@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/simulation.hpp"
+#include "core/thread_team.hpp"
 
 using namespace agglo;
 
@@ -15,9 +16,9 @@ namespace {
 // Records what the pass shows it: the pieces, and for every particle the order of the calls.
 class Witness final : public Engine {
  public:
-  Witness(EngineKind kind, std::vector<int>& log, int tag, const double& x_after_moves)
-      : kind_(kind), log_(log), tag_(tag), x_after_moves_(x_after_moves) {}
-  EngineKind kind() const override { return kind_; }
+  Witness(std::vector<int>& log, int tag, const double& x_after_moves)
+      : log_(log), tag_(tag), x_after_moves_(x_after_moves) {}
+  EngineKind kind() const override { return EngineKind::Generic; }
   void move_piece(Simulation& sim, int, long b, long e) override {
     for (long i = b; i < e; ++i) {
       log_[size_t(i)] = log_[size_t(i)] * 10 + tag_;
@@ -27,10 +28,10 @@ class Witness final : public Engine {
   void observe_piece(const Simulation& sim, int piece, long b, long e) override {
     for (long i = b; i < e; ++i) {
       log_[size_t(i)] = log_[size_t(i)] * 10 + tag_ + 5;
-      moved_ok = moved_ok && sim.scene.particles.pos[size_t(i)].x() == x_after_moves_;
-      forces_kept = forces_kept && sim.scene.particles.force[size_t(i)].x() == 7.0;
+      not_moved[piece] += sim.scene.particles.pos[size_t(i)].x() != x_after_moves_;
+      cleared_early[piece] += sim.scene.particles.force[size_t(i)].x() != 7.0;
     }
-    if (piece < 8) piece_begin[piece] = b, piece_end[piece] = e;
+    piece_begin[piece] = b, piece_end[piece] = e;
   }
   void step(Simulation& sim) override {
     pieces_seen = sim.pass_pieces();
@@ -38,12 +39,12 @@ class Witness final : public Engine {
     if (tag_ == 2)
       for (auto& f : sim.scene.particles.force) f.x() = 7.0;
   }
+  // Per piece (pieces run at once): where it was, and particles seen unmoved or cleared.
   int pieces_seen = -1;
-  long piece_begin[8] = {}, piece_end[8] = {};
-  bool moved_ok = true, forces_kept = true;
+  long piece_begin[ThreadTeam::kMaxThreads] = {}, piece_end[ThreadTeam::kMaxThreads] = {};
+  long not_moved[ThreadTeam::kMaxThreads] = {}, cleared_early[ThreadTeam::kMaxThreads] = {};
 
  private:
-  EngineKind kind_;
   std::vector<int>& log_;
   int tag_;
   const double& x_after_moves_;
@@ -62,8 +63,8 @@ TEST_CASE("the particle pass visits every particle once per step, moves before o
   for (size_t i = 0; i < n; ++i) sim.scene.particles.add_sphere(Vec3(0, 0, 0), 1, 1);
   std::vector<int> log(n, 0);
   double x_after_moves = 0;
-  auto a = std::make_unique<Witness>(EngineKind::Generic, log, 1, x_after_moves);
-  auto b = std::make_unique<Witness>(EngineKind::Generic, log, 2, x_after_moves);
+  auto a = std::make_unique<Witness>(log, 1, x_after_moves);
+  auto b = std::make_unique<Witness>(log, 2, x_after_moves);
   Witness &first = *a, &second = *b;
   sim.add(std::move(a));
   sim.add(std::move(b));
@@ -78,8 +79,10 @@ TEST_CASE("the particle pass visits every particle once per step, moves before o
     for (size_t i = 0; i < n; ++i) REQUIRE(log[i] == 1267);
     for (const auto& f : sim.scene.particles.force) REQUIRE(f.x() == 7.0);  // set by step() again
   }
-  CHECK(first.moved_ok);
-  CHECK(first.forces_kept);  // the clearing comes after the observers
+  for (int k = 0; k < ThreadTeam::kMaxThreads; ++k) {
+    CHECK(first.not_moved[k] == 0);
+    CHECK(first.cleared_early[k] == 0);  // the clearing comes after the observers
+  }
   const int pieces = n > 1024 ? threads : 1;
   CHECK(first.pieces_seen == pieces);
   CHECK(second.pieces_seen == pieces);
