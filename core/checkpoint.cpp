@@ -61,12 +61,14 @@ std::string hex(uint64_t x) {
 std::string archive_version() { return std::to_string(boost::archive::BOOST_ARCHIVE_VERSION()); }
 const char* endianness() { return std::endian::native == std::endian::little ? "little" : "big"; }
 
-void flatten(std::vector<double>& out, const std::vector<Vec3>& v) {
+template <class V>
+void flatten(std::vector<double>& out, const V& v) {
   out.resize(3 * v.size());
   for (size_t i = 0; i < v.size(); ++i)
     for (int k = 0; k < 3; ++k) out[3 * i + k] = v[i][k];
 }
-void unflatten(std::vector<Vec3>& v, const std::vector<double>& in) {
+template <class V>
+void unflatten(V& v, const std::vector<double>& in) {
   v.resize(in.size() / 3);
   for (size_t i = 0; i < v.size(); ++i) v[i] = Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]);
 }
@@ -145,8 +147,9 @@ void put_back(Simulation& sim, const Checkpoint& c, bool strict_states) {
   p.orient.resize(c.orient.size() / 4);
   for (size_t i = 0; i < p.orient.size(); ++i)
     p.orient[i] = Quat(c.orient[4 * i], c.orient[4 * i + 1], c.orient[4 * i + 2], c.orient[4 * i + 3]);
-  p.radius = c.radius, p.mass = c.mass, p.inertia = c.inertia;
-  p.material = c.material, p.group = c.group;
+  auto copy = [](auto& to, const auto& from) { to.assign(from.begin(), from.end()); };
+  copy(p.radius, c.radius), copy(p.mass, c.mass), copy(p.inertia, c.inertia);
+  copy(p.material, c.material), copy(p.group, c.group);
   sc.pairs.restore(c.first, c.second, c.bonded, p.size());
   for (const auto& rec : c.pair_states) {
     auto it = sc.pairs.states().find(rec.key);
@@ -255,9 +258,10 @@ Checkpoint capture(const Simulation& sim) {
     c.orient[4 * i] = q.w(), c.orient[4 * i + 1] = q.x(), c.orient[4 * i + 2] = q.y(),
                  c.orient[4 * i + 3] = q.z();
   }
-  c.radius = p.radius, c.mass = p.mass, c.inertia = p.inertia;
-  c.material = p.material, c.group = p.group;
-  c.first = sc.pairs.first, c.second = sc.pairs.second, c.bonded = sc.pairs.bonded;
+  auto copy = [](auto& to, const auto& from) { to.assign(from.begin(), from.end()); };
+  copy(c.radius, p.radius), copy(c.mass, p.mass), copy(c.inertia, p.inertia);
+  copy(c.material, p.material), copy(c.group, p.group);
+  copy(c.first, sc.pairs.first), copy(c.second, sc.pairs.second), copy(c.bonded, sc.pairs.bonded);
   for (const auto& [key, st] : sc.pairs.states()) {
     PairStateRecord r;
     r.key = key, r.type = st->type().name(), r.codec = st->codec();

@@ -30,7 +30,7 @@ namespace agglo {
 // Boost.Serialization of per-pair state arrays whose type has serialize() (core/pairs.hpp).
 namespace detail {
 template <class T>
-void save_pair_states(const std::vector<T>& v, std::string& out) {
+void save_pair_states(const BigVector<T>& v, std::string& out) {
   std::ostringstream s(std::ios::binary);
   {
     boost::archive::binary_oarchive ar(s, boost::archive::no_header);
@@ -39,7 +39,7 @@ void save_pair_states(const std::vector<T>& v, std::string& out) {
   out = s.str();
 }
 template <class T>
-void load_pair_states(std::vector<T>& v, const std::string& in) {
+void load_pair_states(BigVector<T>& v, const std::string& in) {
   std::istringstream s(in, std::ios::binary);
   boost::archive::binary_iarchive ar(s, boost::archive::no_header);
   ar >> v;

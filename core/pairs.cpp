@@ -263,7 +263,7 @@ void PairList::restore(std::vector<uint32_t> f, std::vector<uint32_t> s, std::ve
   for (size_t k = 0; k < f.size(); ++k)
     if (f[k] >= s[k] || s[k] >= n_particles)
       throw Error("pair " + std::to_string(k) + " is not (i < j < n)", "PairList.restore");
-  first = std::move(f), second = std::move(s), bonded = std::move(b);
+  first.assign(f.begin(), f.end()), second.assign(s.begin(), s.end()), bonded.assign(b.begin(), b.end());
   const std::vector<int64_t> fresh(first.size(), -1);
   for (auto& [name, st] : states_) st->remap(fresh, nullptr);
   invalidate_index(n_particles);

@@ -14,6 +14,7 @@
 #include <typeinfo>
 #include <vector>
 
+#include "core/big_vector.hpp"
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 
@@ -41,9 +42,9 @@ concept pair_state_serializable =
 namespace detail {
 // Defined in core/checkpoint.hpp (Boost.Serialization of a whole state array).
 template <class T>
-void save_pair_states(const std::vector<T>& v, std::string& out);
+void save_pair_states(const BigVector<T>& v, std::string& out);
 template <class T>
-void load_pair_states(std::vector<T>& v, const std::string& in);
+void load_pair_states(BigVector<T>& v, const std::string& in);
 }  // namespace detail
 
 // Type-erased per-pair array, so that PairList can reorder states it does not know.
@@ -75,7 +76,7 @@ class PairStateBase {
 template <class T>
 class PairState final : public PairStateBase {
  public:
-  std::vector<T> data;
+  BigVector<T> data;
   // A state type with a flip() member is told when its pair's particles swap roles.
   void remap(const std::vector<int64_t>& from, const std::vector<uint8_t>* flipped) override {
     remap_prepare(from.size());
@@ -153,13 +154,13 @@ class PairState final : public PairStateBase {
         if (flipped && (*flipped)[k]) spare_[k].flip();
     }
   }
-  std::vector<T> spare_;
+  BigVector<T> spare_;
 };
 
 class PairList {
  public:
-  std::vector<uint32_t> first, second;  // first[k] < second[k]
-  std::vector<uint8_t> bonded;          // 1 while the law holds the pair in contact
+  BigVector<uint32_t> first, second;  // first[k] < second[k]
+  BigVector<uint8_t> bonded;          // 1 while the law holds the pair in contact
 
   size_t size() const { return first.size(); }
   uint64_t generation() const { return generation_; }
@@ -176,7 +177,7 @@ class PairList {
 
   // Per-pair state of type T under `key`, created on first use, sized like the table.
   template <class T>
-  std::vector<T>& state(const std::string& key) {
+  BigVector<T>& state(const std::string& key) {
     auto& slot = states_[key];
     if (!slot) slot = std::make_unique<PairState<T>>();
     if (slot->type() != typeid(T))
@@ -225,8 +226,10 @@ class PairList {
   size_t index_particles_ = 0;
   // Scratch of rebuild() and renumber(), kept so that they do not allocate.
   std::vector<int64_t> from_;
-  std::vector<uint8_t> bonded_scratch_, swapped_, flipped_;
-  std::vector<uint32_t> new_first_, new_second_, new_index_, start_, order_;
+  BigVector<uint8_t> bonded_scratch_;
+  std::vector<uint8_t> swapped_, flipped_;
+  BigVector<uint32_t> new_first_, new_second_;
+  std::vector<uint32_t> new_index_, start_, order_;
   std::vector<std::pair<uint32_t, uint32_t>> renamed_;
   std::vector<std::vector<uint32_t>> grouped_;  // renumber_in_parts: each part's pairs by destination
   uint64_t generation_ = 0;

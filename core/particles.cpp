@@ -44,7 +44,7 @@ namespace {
 // v in the new order, gathered into `buf`, which then holds v's old array (the next field of
 // the same type reuses it). In parallel for large scenes (a pure copy).
 template <class T>
-void apply(std::vector<T>& v, const std::vector<uint32_t>& order, std::vector<T>& buf,
+void apply(BigVector<T>& v, const std::vector<uint32_t>& order, BigVector<T>& buf,
            const std::vector<long>* cuts) {
   const long n = long(order.size());
   buf.resize(size_t(n));

@@ -5,18 +5,19 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/big_vector.hpp"
 #include "core/vec.hpp"
 
 namespace agglo {
 
 struct Particles {
-  std::vector<Vec3> pos, vel, angvel, force, torque;
+  BigVector<Vec3> pos, vel, angvel, force, torque;
   // The forces of the previous evaluation, kept (by swapping arrays, not copying) only while
   // an engine asks for them: Simulation::keep_previous_forces. Zero before the first step.
-  std::vector<Vec3> prev_force;
-  std::vector<Quat> orient;
-  std::vector<double> radius, mass, inertia;
-  std::vector<int32_t> material, group;
+  BigVector<Vec3> prev_force;
+  BigVector<Quat> orient;
+  BigVector<double> radius, mass, inertia;
+  BigVector<int32_t> material, group;
 
   size_t size() const { return pos.size(); }
   void reserve(size_t n);
@@ -30,10 +31,10 @@ struct Particles {
   // Buffers for permute(), kept by a caller that renumbers often, so that a renumbering
   // reuses memory instead of touching fresh pages (one array per element type).
   struct PermuteScratch {
-    std::vector<Vec3> vec3;
-    std::vector<Quat> quat;
-    std::vector<double> real;
-    std::vector<int32_t> int32;
+    BigVector<Vec3> vec3;
+    BigVector<Quat> quat;
+    BigVector<double> real;
+    BigVector<int32_t> int32;
   };
   // Reorders every field: new index k holds old particle order[k].
   void permute(const std::vector<uint32_t>& order);

@@ -38,9 +38,8 @@ class UnionFind {
 };
 
 // Components of the graph with edges (first[k], second[k]) where keep(k); ids as above.
-template <class Keep>
-std::vector<uint32_t> component_ids(const std::vector<uint32_t>& first,
-                                    const std::vector<uint32_t>& second, size_t n, Keep&& keep) {
+template <class Indices, class Keep>
+std::vector<uint32_t> component_ids(const Indices& first, const Indices& second, size_t n, Keep&& keep) {
   UnionFind uf(n);
   for (size_t k = 0; k < first.size(); ++k)
     if (keep(k) && first[k] < n && second[k] < n) uf.unite(first[k], second[k]);

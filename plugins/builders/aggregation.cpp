@@ -37,8 +37,8 @@ void perpendicular_basis(const Vec3& d, Vec3& u, Vec3& w) {
   w = d.cross(u);
 }
 
-double sweep_contact(const std::vector<Vec3>& pa, const std::vector<double>& ra,
-                     const std::vector<Vec3>& pb, const std::vector<double>& rb, const Vec3& d,
+double sweep_contact(std::span<const Vec3> pa, std::span<const double> ra, std::span<const Vec3> pb,
+                     std::span<const double> rb, const Vec3& d,
                      double t_max, double overlap, uint32_t& ia, uint32_t& ib) {
   constexpr double inf = std::numeric_limits<double>::infinity();
   if (pa.empty() || pb.empty()) return inf;

@@ -6,6 +6,7 @@
 // library.
 #include <cstdint>
 #include <random>
+#include <span>
 #include <vector>
 
 #include "core/params.hpp"
@@ -44,8 +45,8 @@ void perpendicular_basis(const Vec3& d, Vec3& u, Vec3& w);  // u, w, d orthonorm
 // Rigid sweep: B (centres pb, radii rb) translates along the unit vector d by t in [0, t_max].
 // Returns the smallest t at which some b comes to centre distance r_a + r_b - overlap of some a
 // (infinity if none); ia, ib name the touching pair. B must start clear of A.
-double sweep_contact(const std::vector<Vec3>& pa, const std::vector<double>& ra,
-                     const std::vector<Vec3>& pb, const std::vector<double>& rb, const Vec3& d,
+double sweep_contact(std::span<const Vec3> pa, std::span<const double> ra, std::span<const Vec3> pb,
+                     std::span<const double> rb, const Vec3& d,
                      double t_max, double overlap, uint32_t& ia, uint32_t& ib);
 
 }  // namespace agglo

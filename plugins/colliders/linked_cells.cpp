@@ -428,7 +428,7 @@ class LinkedCells final : public Engine {
   uint64_t sort_every_ = 0, builds_ = 0;
   bool sort_allowed_ = true, sort_pending_ = false, pass_check_valid_ = true;
   double moved2_[ThreadTeam::kMaxThreads] = {};  // per piece of the particle pass
-  std::vector<Vec3> ref_;  // positions at the last build
+  BigVector<Vec3> ref_;  // positions at the last build
   uint64_t generation_ = 0;
   // Scratch kept between builds (no allocation once sizes settle).
   std::vector<uint64_t> key_, key_tmp_, cell_key_, col_key_;  // (key_tmp_: renumbering)

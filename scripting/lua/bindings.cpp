@@ -515,20 +515,20 @@ int sim_find(lua_State* L) {
 }
 
 // Per-particle vector getters and setters: sim:pos(i) -> x, y, z; sim:set_vel(i, x, y, z).
-template <std::vector<Vec3> Particles::*Field>
+template <BigVector<Vec3> Particles::*Field>
 int get_vec(lua_State* L) {
   auto& p = scene_particles(L);
   push_vec3(L, (p.*Field)[size_t(check_index(L, 2, long(p.size()), "particle index"))]);
   return 3;
 }
-template <std::vector<Vec3> Particles::*Field>
+template <BigVector<Vec3> Particles::*Field>
 int set_vec(lua_State* L) {
   auto& p = scene_particles(L);
   const size_t i = size_t(check_index(L, 2, long(p.size()), "particle index"));
   (p.*Field)[i] = Vec3(check_number(L, 3, "x"), check_number(L, 4, "y"), check_number(L, 5, "z"));
   return 0;
 }
-template <class T, std::vector<T> Particles::*Field>
+template <class T, BigVector<T> Particles::*Field>
 int get_scalar(lua_State* L) {
   auto& p = scene_particles(L);
   lua_pushnumber(L, double((p.*Field)[size_t(check_index(L, 2, long(p.size()), "particle index"))]));

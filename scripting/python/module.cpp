@@ -52,22 +52,23 @@ bp::object array(const void* data, size_t bytes, const char* dtype, bp::tuple sh
   return numpy().attr("frombuffer")(buf, dtype).attr("reshape")(shape);
 }
 
-bp::object vec3s(const std::vector<Vec3>& v) {
+template <class V>
+bp::object vec3s(const V& v) {
   return array(v.data(), v.size() * sizeof(Vec3), "float64", bp::make_tuple(v.size(), 3));
 }
-template <class T>
-bp::object column(const std::vector<T>& v, const char* dtype) {
-  return array(v.data(), v.size() * sizeof(T), dtype, bp::make_tuple(v.size()));
+template <class V>
+bp::object column(const V& v, const char* dtype) {
+  return array(v.data(), v.size() * sizeof(v[0]), dtype, bp::make_tuple(v.size()));
 }
 
 // A NumPy array (or anything numpy.asarray takes) of n x 3 doubles.
-std::vector<Vec3> to_vec3s(bp::object a, size_t n, const char* what) {
+BigVector<Vec3> to_vec3s(bp::object a, size_t n, const char* what) {
   bp::object c = numpy().attr("ascontiguousarray")(a, "float64");
   bp::tuple shape = bp::extract<bp::tuple>(c.attr("shape"));
   if (bp::len(shape) != 2 || bp::extract<size_t>(shape[0])() != n || bp::extract<size_t>(shape[1])() != 3)
     throw Error(std::string(what) + " must have shape (" + std::to_string(n) + ", 3)");
   const std::string bytes = bp::extract<std::string>(c.attr("tobytes")());
-  std::vector<Vec3> v(n);
+  BigVector<Vec3> v(n);
   std::memcpy(static_cast<void*>(v.data()), bytes.data(), bytes.size());
   return v;
 }

@@ -29,8 +29,8 @@ ParticlesPtr collision(double n) {
 
 struct Result {
   Particles p;
-  std::vector<uint32_t> first, second;
-  std::vector<uint8_t> bonded;
+  BigVector<uint32_t> first, second;
+  BigVector<uint8_t> bonded;
   double total = 0, dissipated = 0;
   std::vector<double> channels;  // each step's dissipated energies (run: ledger_from)
 };
@@ -72,9 +72,9 @@ Result run(const Particles& start, int threads, double sort_every, int steps, in
   return r;
 }
 
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+template <class V>
+bool same_bits(const V& a, const V& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0;
 }
 
 void require_identical(const Result& a, const Result& b) {

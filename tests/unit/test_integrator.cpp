@@ -193,8 +193,8 @@ void spinning_triplet(Simulation& sim) {
 }
 
 struct Snapshot {
-  std::vector<Vec3> pos, vel, angvel;
-  std::vector<Quat> orient;
+  BigVector<Vec3> pos, vel, angvel;
+  BigVector<Quat> orient;
   bool operator==(const Snapshot& o) const {
     // Exact comparison: the same bits, not merely close.
     bool same_q = orient.size() == o.orient.size();

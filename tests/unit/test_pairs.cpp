@@ -49,7 +49,7 @@ TEST_CASE("rebuild keeps pairs sorted and carries state of surviving pairs", "[p
   PairList pl;
   pl.rebuild({{2, 3}, {0, 1}, {1, 4}, {0, 1}}, 5);  // unsorted, duplicated
   REQUIRE(pairs_of(pl) == std::vector<P>{{0, 1}, {1, 4}, {2, 3}});
-  CHECK(pl.bonded == std::vector<uint8_t>{0, 0, 0});
+  CHECK(pl.bonded == BigVector<uint8_t>{0, 0, 0});
   const uint64_t g = pl.generation();
 
   auto& s = pl.state<Tagged>("law");
@@ -86,7 +86,7 @@ TEST_CASE("bonded pairs survive a rebuild that does not list them", "[pairs]") {
 
   pl.rebuild({{0, 3}}, 4);  // the collider no longer sees (1,2): it must stay
   REQUIRE(pairs_of(pl) == std::vector<P>{{0, 3}, {1, 2}});
-  CHECK(pl.bonded == std::vector<uint8_t>{0, 1});
+  CHECK(pl.bonded == BigVector<uint8_t>{0, 1});
   CHECK(pl.bonded_count() == 1);
   auto& t = pl.state<Tagged>("law");
   CHECK(t[0].tag == -1);
@@ -101,7 +101,7 @@ TEST_CASE("bonded pairs survive a rebuild that does not list them", "[pairs]") {
   pl.bonded[0] = 1;
   pl.rebuild({{0, 3}, {0, 1}}, 4);
   CHECK(pairs_of(pl) == std::vector<P>{{0, 1}, {0, 3}});
-  CHECK(pl.bonded == std::vector<uint8_t>{0, 1});
+  CHECK(pl.bonded == BigVector<uint8_t>{0, 1});
 }
 
 TEST_CASE("renumber follows Particles::permute and flips swapped pairs", "[pairs]") {

@@ -323,7 +323,7 @@ constexpr int kCorrectionLanes = 16;
 constexpr int kPrefetch = 16;
 template <bool Viscous, bool Corrections, int N>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
-                  const std::vector<ContactState>& st, const uint32_t* idx, int q0, int nq,
+                  const BigVector<ContactState>& st, const uint32_t* idx, int q0, int nq,
                   int lanes, BatchIn& in) {
   for (int l = 0; l < lanes; ++l) {
     const int q = q0 + l;

@@ -16,7 +16,7 @@ namespace agglo::adhesive {
 struct PairLoop {
   Particles& p;
   PairList& pairs;
-  std::vector<ContactState>& st;
+  BigVector<ContactState>& st;
   const PairConst* mono;     // the constants of a monodisperse scene, else null
   double mono_r;             // and its grains' radius (no read of the radii, which the
                              // vector path never touches and so are rarely in cache)
@@ -101,7 +101,7 @@ template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
 void evaluate_pair(const PairLoop& ctx, size_t k, ExactSums& sums, PairConst& scratch, PairOut& o) {
   Particles& p = ctx.p;
   PairList& pairs = ctx.pairs;
-  std::vector<ContactState>& st = ctx.st;
+  BigVector<ContactState>& st = ctx.st;
   const double dt = ctx.dt, h = ctx.h, tau = ctx.tau, tol = ctx.tol;
   const bool first_eval = ctx.first_eval;
   const uint32_t i = pairs.first[k], j = pairs.second[k];

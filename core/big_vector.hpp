@@ -1,0 +1,63 @@
+#pragma once
+// BigVector: the arrays that every step streams through (the particles' fields, the pair table
+// and its states). Blocks of 2 MiB and more are mapped 2 MiB-aligned, with transparent huge
+// pages requested, so that a scene of 10^5 grains needs a few dozen TLB entries a step instead
+// of thousands of 4 KiB pages' worth (docs/performance.md, thirteenth pass: 5 % less time per
+// step at 10^5 grains on one thread, 8 % on two). Smaller blocks are ordinary allocations.
+// Where the kernel grants no huge pages (transparent_hugepage "never"), only the alignment
+// differs. An array's tail beyond its last whole huge page keeps small pages.
+#include <sys/mman.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <new>
+#include <vector>
+
+namespace agglo {
+
+inline constexpr size_t kHugePage = size_t(2) << 20;
+
+template <class T>
+struct HugePageAllocator {
+  using value_type = T;
+  HugePageAllocator() = default;
+  template <class U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
+
+  T* allocate(size_t n) {
+    if (n > std::numeric_limits<size_t>::max() / sizeof(T) - kHugePage) throw std::bad_array_new_length();
+    const size_t bytes = n * sizeof(T);
+    if (bytes < kHugePage) return static_cast<T*>(::operator new(bytes, std::align_val_t(alignment)));
+    // A mapping one huge page longer, trimmed to start on a huge page; huge pages for the
+    // whole ones only (the tail stays in small pages, so that it holds no unused memory).
+    const size_t length = in_pages(bytes);
+    void* raw = mmap(nullptr, length + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (raw == MAP_FAILED) throw std::bad_alloc();
+    const uintptr_t at = (reinterpret_cast<uintptr_t>(raw) + kHugePage - 1) & ~(kHugePage - 1);
+    const size_t head = at - reinterpret_cast<uintptr_t>(raw);
+    if (head > 0) munmap(raw, head);
+    munmap(reinterpret_cast<void*>(at + length), kHugePage - head);
+    madvise(reinterpret_cast<void*>(at), bytes / kHugePage * kHugePage, MADV_HUGEPAGE);  // a request
+    return reinterpret_cast<T*>(at);
+  }
+  void deallocate(T* p, size_t n) noexcept {
+    const size_t bytes = n * sizeof(T);
+    if (bytes < kHugePage) ::operator delete(p, std::align_val_t(alignment));
+    else munmap(p, in_pages(bytes));
+  }
+  template <class U>
+  bool operator==(const HugePageAllocator<U>&) const noexcept {
+    return true;
+  }
+
+ private:
+  static constexpr size_t alignment = alignof(T) > alignof(std::max_align_t) ? alignof(T) : alignof(std::max_align_t);
+  static constexpr size_t kPage = 4096;
+  static size_t in_pages(size_t bytes) { return (bytes + kPage - 1) / kPage * kPage; }
+};
+
+template <class T>
+using BigVector = std::vector<T, HugePageAllocator<T>>;
+
+}  // namespace agglo
