@@ -8,6 +8,7 @@
 // differs. An array's tail beyond its last whole huge page keeps small pages.
 #include <sys/mman.h>
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -17,6 +18,13 @@
 namespace agglo {
 
 inline constexpr size_t kHugePage = size_t(2) << 20;
+
+// Bytes in the mappings of large BigVector blocks now (not malloc's, so memory accounting that
+// asks malloc adds them).
+inline std::atomic<size_t>& big_vector_mapped_bytes() {
+  static std::atomic<size_t> bytes{0};
+  return bytes;
+}
 
 template <class T>
 struct HugePageAllocator {
@@ -39,12 +47,13 @@ struct HugePageAllocator {
     if (head > 0) munmap(raw, head);
     munmap(reinterpret_cast<void*>(at + length), kHugePage - head);
     madvise(reinterpret_cast<void*>(at), bytes / kHugePage * kHugePage, MADV_HUGEPAGE);  // a request
+    big_vector_mapped_bytes() += length;
     return reinterpret_cast<T*>(at);
   }
   void deallocate(T* p, size_t n) noexcept {
     const size_t bytes = n * sizeof(T);
     if (bytes < kHugePage) ::operator delete(p, std::align_val_t(alignment));
-    else munmap(p, in_pages(bytes));
+    else munmap(p, in_pages(bytes)), big_vector_mapped_bytes() -= in_pages(bytes);
   }
   template <class U>
   bool operator==(const HugePageAllocator<U>&) const noexcept {

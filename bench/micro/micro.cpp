@@ -121,7 +121,8 @@ void BM_Step(benchmark::State& st) {
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 
-size_t heap_bytes() { return mallinfo2().uordblks + mallinfo2().hblkhd; }
+// (malloc's, and the large arrays' own mappings: core/big_vector.hpp)
+size_t heap_bytes() { return mallinfo2().uordblks + mallinfo2().hblkhd + big_vector_mapped_bytes(); }
 
 // Heap bytes of a running scene (particles, pair table with the law's state, collider and law
 // scratch), per particle (scene without pairs) and per listed pair.
