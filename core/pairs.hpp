@@ -224,7 +224,8 @@ class PairList {
   mutable std::vector<uint32_t> offsets_, incident_, fill_;
   mutable bool index_valid_ = false;
   size_t index_particles_ = 0;
-  // Scratch of rebuild() and renumber(), kept so that they do not allocate.
+  // Scratch of rebuild() and renumber(), kept so that they do not allocate (those swapped with
+  // the table's own arrays have their type).
   std::vector<int64_t> from_;
   BigVector<uint8_t> bonded_scratch_;
   std::vector<uint8_t> swapped_, flipped_;
