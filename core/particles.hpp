@@ -1,7 +1,7 @@
 #pragma once
 // Particle storage as structure-of-arrays: one contiguous array per field (on huge pages when
-// large: core/big_vector.hpp), so that loops over one quantity stream through memory. Spheres only; orientation is kept so that laws can fix
-// vectors in the bodies (e.g. contact pointers).
+// large: core/big_vector.hpp), so that loops over one quantity stream through memory. Spheres
+// only; orientation is kept so that laws can fix vectors in the bodies (e.g. contact pointers).
 #include <cstdint>
 #include <vector>
 
