@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <typeinfo>
 #include <vector>
@@ -175,13 +176,15 @@ class PairList {
   void rebuild_from(std::vector<std::pair<uint32_t, uint32_t>>& pairs, size_t n_particles,
                     const std::vector<long>* parts = nullptr);
 
-  // Per-pair state of type T under `key`, created on first use, sized like the table.
+  // Per-pair state of type T under `key`, created on first use, sized like the table. (A
+  // law asks for its state every step: looking it up allocates nothing.)
   template <class T>
-  BigVector<T>& state(const std::string& key) {
-    auto& slot = states_[key];
-    if (!slot) slot = std::make_unique<PairState<T>>();
+  BigVector<T>& state(std::string_view key) {
+    auto it = states_.find(key);
+    if (it == states_.end()) it = states_.emplace(std::string(key), std::make_unique<PairState<T>>()).first;
+    auto& slot = it->second;
     if (slot->type() != typeid(T))
-      throw Error("pair state '" + key + "' requested with a different type", "PairList");
+      throw Error("pair state '" + std::string(key) + "' requested with a different type", "PairList");
     auto& v = static_cast<PairState<T>&>(*slot).data;
     if (v.size() != size()) v.resize(size());
     return v;
@@ -204,7 +207,8 @@ class PairList {
   // Checkpoints (core/checkpoint.cpp): every state array by key, and replacing the whole table
   // by a saved one. restore() resets existing state arrays to default values of the new size
   // (load them afterwards) and rebuilds the per-particle index.
-  const std::map<std::string, std::unique_ptr<PairStateBase>>& states() const { return states_; }
+  using States = std::map<std::string, std::unique_ptr<PairStateBase>, std::less<>>;
+  const States& states() const { return states_; }
   void restore(std::vector<uint32_t> first, std::vector<uint32_t> second,
                std::vector<uint8_t> bonded, size_t n_particles);
   // Renumbers particles after Particles::permute(order) (new k = old order[k]). With `parts`
@@ -219,7 +223,7 @@ class PairList {
   bool merge_in_parts(const std::vector<std::pair<uint32_t, uint32_t>>& pairs, const std::vector<long>& parts);
   void renumber_in_parts(size_t n_particles, const std::vector<long>& parts);
   void reindex() const;
-  std::map<std::string, std::unique_ptr<PairStateBase>> states_;
+  States states_;
   // The per-particle index, built on demand (only parallel force gathers need it).
   mutable std::vector<uint32_t> offsets_, incident_, fill_;
   mutable bool index_valid_ = false;

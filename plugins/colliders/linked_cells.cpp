@@ -357,11 +357,18 @@ class LinkedCells final : public Engine {
       for (int q = 0; q < parts_; ++q) m += group_at_[q][r + 1] - group_at_[q][r];
       pairs_of[r + 1] = pairs_of[r] + m;
     }
+    // (PairList::rebuild_from empties pairs_ and keeps its capacity, to which resize would
+    // then fit it exactly: with room to spare, a growing list does not allocate every build.)
+    if (pairs_.capacity() < pairs_of[parts_]) pairs_.reserve(pairs_of[parts_] + pairs_of[parts_] / 8);
     pairs_.resize(pairs_of[parts_]);
     per_first_.resize(size_t(parts_));
     each_part([&](int r, long b, long e) {
       auto& start = per_first_[size_t(r)];  // start[i - b]: particle i's next slot
-      start.assign(size_t(e - b) + 1, 0);
+      // (With room to spare: the parts' cuts move by a few particles from one build to the
+      // next, and an exact fit would allocate each time one grows.)
+      const size_t need = size_t(e - b) + 1;
+      if (start.capacity() < need) start.reserve(need + need / 8);
+      start.assign(need, 0);
       for (int q = 0; q < parts_; ++q)
         for (size_t k = group_at_[q][r]; k < group_at_[q][r + 1]; ++k) ++start[grouped_[size_t(q)][k].first - size_t(b) + 1];
       start[0] = pairs_of[r];
