@@ -208,6 +208,9 @@ void PairList::renumber_in_parts(size_t n, const std::vector<long>& parts) {
     }
     for (int r = 0; r < np; ++r) at[r + 1] += at[r];
     auto& mine = grouped_[size_t(q)];
+    // (With room to spare, half an equal share: the parts follow the threads' measured times,
+    // and an exact fit would allocate each time one grows.)
+    if (mine.capacity() < k1 - k0) mine.reserve(k1 - k0 + m / (2 * size_t(np)));
     mine.resize(k1 - k0);
     size_t fill[ThreadTeam::kMaxThreads];
     std::copy(at, at + np, fill);

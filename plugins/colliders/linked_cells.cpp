@@ -364,10 +364,11 @@ class LinkedCells final : public Engine {
     per_first_.resize(size_t(parts_));
     each_part([&](int r, long b, long e) {
       auto& start = per_first_[size_t(r)];  // start[i - b]: particle i's next slot
-      // (With room to spare: the parts' cuts move by a few particles from one build to the
-      // next, and an exact fit would allocate each time one grows.)
+      // (With room to spare, half an equal share: the parts' cuts follow the threads' measured
+      // times and move from one build to the next, and an exact fit would allocate each time
+      // a part grows.)
       const size_t need = size_t(e - b) + 1;
-      if (start.capacity() < need) start.reserve(need + need / 8);
+      if (start.capacity() < need) start.reserve(need + size_t(bound_[size_t(parts_)]) / (2 * size_t(parts_)));
       start.assign(need, 0);
       for (int q = 0; q < parts_; ++q)
         for (size_t k = group_at_[q][r]; k < group_at_[q][r + 1]; ++k) ++start[grouped_[size_t(q)][k].first - size_t(b) + 1];
