@@ -16,6 +16,9 @@ if(benchmark_FOUND)
   # What the machine charges for threads, cache-line hand-offs and DRAM (no agglo code).
   add_executable(agglo_machine micro/machine.cpp)
   target_link_libraries(agglo_machine PRIVATE benchmark::benchmark OpenMP::OpenMP_CXX)
+  # What one hand-out of work to the thread team costs.
+  add_executable(agglo_team micro/team.cpp)
+  target_link_libraries(agglo_team PRIVATE agglo_plugins benchmark::benchmark)
 else()
   message(STATUS "bench/: Google Benchmark not found (apt-get install libbenchmark-dev); no micro-benchmarks")
 endif()

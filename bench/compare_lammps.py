@@ -75,6 +75,8 @@ def core_probe(args):
     """The vCPUs' state right now (bench/micro/core_speed.cpp): each one's time for a chain of
     dependent arithmetic, and a cache line's hand-off between them; None if not built."""
     probe = os.path.join(os.path.dirname(os.path.abspath(args.agglo)), "bench", "agglo_core_speed")
+    if not os.path.exists(probe):  # (--agglo a copy of the binary elsewhere: this tree's probe)
+        probe = os.path.join("build", "bench", "agglo_core_speed")
     if not os.path.exists(probe):
         return None
     return json.loads(run([probe]))

@@ -15,9 +15,11 @@ thread_local bool in_part = false;  // this thread is running a part: nested wor
 constexpr int kSpins = 1 << 16;
 
 // One turn of a wait loop. Every 256th turn gives the core away if another thread can use
-// it (a syscall of under a microsecond when none can): with more threads than cores (a
-// larger OMP_NUM_THREADS, or other jobs), a spinning thread would otherwise keep a worker
-// with a part to run off its core for a whole time slice.
+// it (a syscall of 1.2-1.3 us here when none can, against 19 ns for a pause): with more
+// threads than cores (a larger OMP_NUM_THREADS, or other jobs), a spinning thread would
+// otherwise keep a worker with a part to run off its core for a whole time slice. Without
+// the yields two 2-thread runs sharing the two cores took 2.3 to 9 times as long, while a
+// lone run gained 2.5-4 % at 2 x 10^3 grains (docs/performance.md, fifteenth pass).
 void relax(int turn) {
   if ((turn & 255) == 255) std::this_thread::yield();
   else __builtin_ia32_pause();
