@@ -18,7 +18,7 @@ if(benchmark_FOUND)
   target_link_libraries(agglo_machine PRIVATE benchmark::benchmark OpenMP::OpenMP_CXX)
   # What one hand-out of work to the thread team costs.
   add_executable(agglo_team micro/team.cpp)
-  target_link_libraries(agglo_team PRIVATE agglo_plugins benchmark::benchmark)
+  target_link_libraries(agglo_team PRIVATE agglo_core benchmark::benchmark)
 else()
   message(STATUS "bench/: Google Benchmark not found (apt-get install libbenchmark-dev); no micro-benchmarks")
 endif()
