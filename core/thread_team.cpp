@@ -1,8 +1,10 @@
 #include "core/thread_team.hpp"
 
+#include <fcntl.h>
 #include <omp.h>
 #include <pthread.h>
 #include <sched.h>
+#include <unistd.h>
 
 #include <algorithm>
 
@@ -14,14 +16,37 @@ thread_local bool in_part = false;  // this thread is running a part: nested wor
 // a step, shorter than anything a user would notice on an idle machine.
 constexpr int kSpins = 1 << 16;
 
-// One turn of a wait loop. Every 256th turn gives the core away if another thread can use
-// it (a syscall of 1.2-1.3 us here when none can, against 19 ns for a pause): with more
-// threads than cores (a larger OMP_NUM_THREADS, or other jobs), a spinning thread would
-// otherwise keep a worker with a part to run off its core for a whole time slice. Without
-// the yields two 2-thread runs sharing the two cores took 2.3 to 9 times as long, while a
-// lone run gained 2.5-4 % at 2 x 10^3 grains (docs/performance.md, fifteenth pass).
+// Whether the machine has more runnable threads than this process has cores (then the cores
+// are shared, with another job or with more threads than cores). A spinning thread would then
+// keep the thread it waits for off its core for a whole time slice, so waits yield. Alone,
+// they do not: a yield costs 2-13 us here when it returns at once (a system call, and the TLB
+// flushed on its way out), and a lone 2-thread run of 2 x 10^3 grains made 0.6 of them per
+// step, 4 % of its time (docs/performance.md, fifteenth pass). Starts shared, and stays so
+// where /proc/loadavg cannot be read.
+alignas(64) std::atomic<bool> cores_shared{true};
+
+// The runnable threads of the whole machine (which counts the reader) against the cores this
+// process may run on. (open and read, not stdio: no allocation.)
+bool machine_oversubscribed() {
+  static const int cores = [] {
+    cpu_set_t set;
+    return sched_getaffinity(0, sizeof set, &set) == 0 ? CPU_COUNT(&set) : 1;
+  }();
+  const int fd = open("/proc/loadavg", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return true;
+  char text[128];
+  const ssize_t n = read(fd, text, sizeof text - 1);
+  close(fd);
+  if (n <= 0) return true;
+  const int runnable = ThreadTeam::runnable_threads(std::string_view(text, size_t(n)));
+  return runnable < 0 || runnable > cores;
+}
+
+// One turn of a wait loop: a pause, and every 256th turn, if the cores are shared, a yield of
+// the core to whoever can use it. Two 2-thread runs sharing the two cores took 1.2 to 14
+// times as long when the yields came later or less often.
 void relax(int turn) {
-  if ((turn & 255) == 255) std::this_thread::yield();
+  if ((turn & 255) == 255 && cores_shared.load(std::memory_order_relaxed)) std::this_thread::yield();
   else __builtin_ia32_pause();
 }
 
@@ -51,6 +76,16 @@ ThreadTeam::~ThreadTeam() {
   generation_.fetch_add(1, std::memory_order_release);
   generation_.notify_all();
   for (auto& w : workers_) w.join();
+}
+
+int ThreadTeam::runnable_threads(std::string_view loadavg) {
+  size_t at = 0;
+  for (int spaces = 0; at < loadavg.size() && spaces < 3; ++at) spaces += loadavg[at] == ' ';
+  const size_t digits = at;
+  int runnable = 0;
+  for (; at < loadavg.size() && loadavg[at] >= '0' && loadavg[at] <= '9' && runnable < 1000000; ++at)
+    runnable = 10 * runnable + (loadavg[at] - '0');
+  return at > digits && at < loadavg.size() && loadavg[at] == '/' ? runnable : -1;
 }
 
 int ThreadTeam::threads() { return in_part ? 1 : std::min(omp_get_max_threads(), kMaxThreads); }
@@ -105,6 +140,12 @@ void ThreadTeam::dispatch(int threads, int parts, Fn fn, const void* body) {
     const int index = int(workers_.size()) + 1;
     const uint32_t seen = generation_.load(std::memory_order_relaxed);
     workers_.emplace_back([this, index, seen] { work(index, seen); });
+  }
+  // Whether the cores are shared, looked at every 10 ms of handing out work.
+  const auto now = std::chrono::steady_clock::now();
+  if (now >= next_look_) {
+    next_look_ = now + std::chrono::milliseconds(10);
+    cores_shared.store(machine_oversubscribed(), std::memory_order_relaxed);
   }
   fn_ = fn, body_ = body, parts_ = parts, threads_ = threads;
   failed_.store(false), error_ = nullptr;

@@ -1,18 +1,22 @@
 #pragma once
 // The threads of the per-step loops: the caller and OMP_NUM_THREADS - 1 workers that wait for
 // work by spinning, so that handing out a loop and joining it costs two cache-line hand-offs
-// (0.45 us on this machine) instead of an OpenMP region's fork and join (3.3 us: libgomp ends
-// each one with a futex system call). A step has four or five such loops, which is what
-// bounded two threads on small scenes (docs/performance.md). Workers that find no work for a
-// few milliseconds sleep, so an idle team does not hold the cores.
+// (0.9-1.0 us in all on this machine: build/bench/agglo_team) instead of an OpenMP region's
+// fork and join (3.3 us: libgomp ends each one with a futex system call). A step has four or
+// five such loops, which is what bounded two threads on small scenes (docs/performance.md).
+// While the machine has more runnable threads than this process has cores, waiting threads
+// also yield their cores now and then. Workers that find no work for a few milliseconds
+// sleep, so an idle team does not hold the cores.
 //
 // The number of threads follows omp_get_max_threads() at each call (OMP_NUM_THREADS; tests
 // switch it with omp_set_num_threads). Work handed out from inside a part runs serially on
 // that thread.
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -27,6 +31,10 @@ class ThreadTeam {
   // Threads a loop would use now: omp_get_max_threads() (at most kMaxThreads), or 1 inside a
   // part.
   static int threads();
+  // The runnable threads in a /proc/loadavg line ("0.80 1.24 1.30 2/115 29755": 2), or -1 if
+  // the line is not of that form. Waiting threads yield their cores only while the machine
+  // has more runnable threads than this process has cores (looked at every 10 ms).
+  static int runnable_threads(std::string_view loadavg);
 
   // body(part) for every part in [0, parts): part p on thread p % threads(), the caller taking
   // parts 0, threads(), ...; returns when all are done. An exception from a part reaches the
@@ -60,6 +68,7 @@ class ThreadTeam {
   alignas(64) std::atomic<bool> failed_{false};
   std::exception_ptr error_;
   std::mutex busy_;  // held by the caller of the current job
+  std::chrono::steady_clock::time_point next_look_{};  // when to look again whether the cores are shared
   std::vector<std::thread> workers_;
 };
 

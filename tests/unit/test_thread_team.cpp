@@ -128,3 +128,12 @@ TEST_CASE("parallel_pieces starts its pieces at multiples of 8 (given cuts too)"
   const std::vector<long> stale{0, 1237, n - 1};  // for another particle count: ignored
   CHECK(starts(&stale)[1].first == 3000);
 }
+
+TEST_CASE("the runnable thread count is read from a /proc/loadavg line, or refused", "[unit][threads]") {
+  CHECK(ThreadTeam::runnable_threads("0.80 1.24 1.30 2/115 29755\n") == 2);
+  CHECK(ThreadTeam::runnable_threads("12.00 9.50 3.25 17/2048 1") == 17);
+  CHECK(ThreadTeam::runnable_threads("0.80 1.24 1.30 /115 29755") == -1);  // no digits
+  CHECK(ThreadTeam::runnable_threads("0.80 1.24 1.30 2 115") == -1);       // no slash
+  CHECK(ThreadTeam::runnable_threads("0.80 1.24") == -1);                  // too short
+  CHECK(ThreadTeam::runnable_threads("") == -1);
+}
