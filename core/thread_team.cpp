@@ -12,9 +12,9 @@ namespace agglo {
 
 namespace {
 thread_local bool in_part = false;  // this thread is running a part: nested work runs serially
-// Spins before a waiting worker sleeps (1.3 ms here without yields, 1.6 ms with): longer than
-// any gap between the loops of a step, shorter than anything a user would notice on an idle
-// machine.
+// Spins before a waiting worker sleeps (1.3 ms of pauses here, plus the yields while the cores
+// are shared): longer than any gap between the loops of a step, shorter than anything a user
+// would notice on an idle machine.
 constexpr int kSpins = 1 << 16;
 
 // Whether the machine has more runnable threads than this process has cores (then the cores
