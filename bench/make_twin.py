@@ -5,9 +5,9 @@
 
 The copies never interact (the default 20 um is far beyond any reach), so the twin scene does
 twice the work of the original, with few grains near the cut between two threads' parts. The
-experiment of docs/performance.md (fourteenth pass, "where a 2-thread step goes") compares the
-two files' speed-ups on two threads to separate the cost of the grains at the cut from all
-the rest.
+experiment of docs/performance-history.md (fourteenth pass, "where a 2-thread step goes")
+compares the two files' speed-ups on two threads to separate the cost of the grains at the cut
+from all the rest.
 """
 import argparse
 import os

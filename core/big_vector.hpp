@@ -2,8 +2,9 @@
 // BigVector: the arrays that every step streams through (the particles' fields, the pair table
 // and its states). Blocks of 2 MiB and more are mapped 2 MiB-aligned, with transparent huge
 // pages requested, so that a scene of 10^5 grains needs a few dozen TLB entries a step instead
-// of thousands of 4 KiB pages' worth (docs/performance.md, thirteenth pass: 5 % less time per
-// step at 10^5 grains on one thread, 8 % on two). Smaller blocks are ordinary allocations.
+// of thousands of 4 KiB pages' worth (docs/performance-history.md, thirteenth pass: 5 % less
+// time per step at 10^5 grains on one thread, 8 % on two). Smaller blocks are ordinary
+// allocations.
 // Where the kernel grants no huge pages (transparent_hugepage "never"), only the alignment
 // differs. An array's tail beyond its last whole huge page keeps small pages.
 #include <sys/mman.h>

@@ -22,8 +22,8 @@ constexpr int kSpins = 1 << 16;
 // keep the thread it waits for off its core for a whole time slice, so waits yield. Alone,
 // they do not: a yield costs 2-13 us here when it returns at once (a system call, and the TLB
 // flushed on its way out), and a lone 2-thread run of 2 x 10^3 grains made 0.6 of them per
-// step, 4 % of its time (docs/performance.md, fifteenth pass). Starts shared, and stays so
-// where /proc/loadavg cannot be read.
+// step, 4 % of its time (docs/performance-history.md, fifteenth pass). Starts shared, and stays
+// so where /proc/loadavg cannot be read.
 alignas(64) std::atomic<bool> cores_shared{true};
 
 // The runnable threads of the whole machine (which counts the reader) against the cores this

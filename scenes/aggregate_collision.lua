@@ -48,8 +48,8 @@ print(string.format("aggregates: %d + %d grains, R_c = %.3f + %.3f um, built in 
 local sim = agglo.simulation{ dt = dt }
 sim:add_particles(pair)
 -- skin 0.5 r: fewer list rebuilds while grains move at tens of m/s (~12 % faster than 0.1).
--- sort_every = K renumbers the grains into cell order every K list builds: ~25 % faster for
--- large aggregates (docs/performance.md), off by default because indices then change mid-run.
+-- sort_every = K renumbers the grains into cell order every K list builds: a quarter less time
+-- at 10^5 grains (docs/performance.md), off by default because indices then change mid-run.
 sim:add(agglo.collider.linked_cells{ skin = arg.skin or 0.5, sort_every = arg.sort_every or 0 })
 sim:add(agglo.law.adhesive_friction(law_options))
 sim:add(agglo.integrator.velocity_verlet{})

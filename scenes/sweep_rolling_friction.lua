@@ -30,14 +30,21 @@ local grids = {
 }
 local g = grids[grid] or error("grid must be full, reduced or tiny, not '" .. tostring(grid) .. "'")
 
+local fixed = { n = n, snapshots = 0, picture = false, progress = false }
+-- Large aggregates are renumbered into cell order every 4 list builds: at 10^5 grains that
+-- takes a quarter less time (docs/performance.md). Grain indices then change mid-run; the
+-- analysis goes by aggregate, not index. (Only there: a fixed value is part of each case's id.)
+if n >= 5000 then fixed.sort_every = 4 end
+
 return {
   name = "rolling_friction_" .. grid,
   scene = "scenes/aggregate_collision.lua",
   out = arg.out or string.format("out/sweep_rolling_friction_%s_n%d", grid, n),
   params = { xi_crit = g.xi_crit, v = g.v, b2 = g.b2, seed = sweep.range(1, nseeds) },
-  -- no VTK/PNG per case, no progress bar in the logs
-  fixed = { n = n, snapshots = 0, picture = false, progress = false },
-  -- Slurm: one core per case at reduced size; at the paper's size give each case a node's
-  -- cores (OpenMP) and a day: slurm = { cpus_per_task = 32, time = "2-00:00:00" }
-  slurm = { cpus_per_task = n >= 5000 and 16 or 1, time = n >= 5000 and "4-00:00:00" or "02:00:00" },
+  -- No VTK/PNG per case, no progress bar in the logs.
+  fixed = fixed,
+  -- Slurm: one core per case at reduced size. At the paper's size 2 threads ran a whole case
+  -- (2 x 50 000 grains, 8 us) in 0.68 h here (docs/performance.md); more threads than 2 were
+  -- never measured. The time limit leaves room for slower cores and harder cases.
+  slurm = { cpus_per_task = n >= 5000 and 2 or 1, time = n >= 5000 and "08:00:00" or "02:00:00" },
 }
