@@ -2,7 +2,7 @@
 // BigVector: the arrays that every step streams through (the particles' fields, the pair table
 // and its states). Blocks of 2 MiB and more are mapped 2 MiB-aligned, with transparent huge
 // pages requested, so that a scene of 10^5 grains needs a few dozen TLB entries a step instead
-// of thousands of 4 KiB pages' worth (docs/performance-history.md, thirteenth pass: 5 % less
+// of thousands of 4 KiB pages' worth (docs/performance-history.md, thirteenth pass: 11 % less
 // time per step at 10^5 grains on one thread, 8 % on two). Smaller blocks are ordinary
 // allocations.
 // Where the kernel grants no huge pages (transparent_hugepage "never"), only the alignment

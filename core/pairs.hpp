@@ -167,7 +167,8 @@ class PairList {
   uint64_t generation() const { return generation_; }
 
   // Replaces the pairs by `pairs` (each (i, j) with i < j, sorted, unique) merged with every
-  // currently bonded pair; states follow their pair. Rebuilds the per-particle index.
+  // currently bonded pair; states follow their pair. Marks the per-particle index stale (it is
+  // rebuilt on its next use).
   void rebuild(std::vector<std::pair<uint32_t, uint32_t>> pairs, size_t n_particles);
   // The same, working in the caller's array (its contents are used up, its capacity is kept
   // for the next build: a collider that rebuilds often then does not allocate). With `parts`
@@ -206,7 +207,7 @@ class PairList {
 
   // Checkpoints (core/checkpoint.cpp): every state array by key, and replacing the whole table
   // by a saved one. restore() resets existing state arrays to default values of the new size
-  // (load them afterwards) and rebuilds the per-particle index.
+  // (load them afterwards) and marks the per-particle index stale.
   using States = std::map<std::string, std::unique_ptr<PairStateBase>, std::less<>>;
   const States& states() const { return states_; }
   void restore(std::vector<uint32_t> first, std::vector<uint32_t> second,
@@ -224,7 +225,7 @@ class PairList {
   void renumber_in_parts(size_t n_particles, const std::vector<long>& parts);
   void reindex() const;
   States states_;
-  // The per-particle index, built on demand (only parallel force gathers need it).
+  // The per-particle index, built on demand (for per-particle gathers; no engine uses it now).
   mutable std::vector<uint32_t> offsets_, incident_, fill_;
   mutable bool index_valid_ = false;
   size_t index_particles_ = 0;

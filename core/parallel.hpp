@@ -1,7 +1,7 @@
 #pragma once
 // The per-step loops over particles and pairs, split into equal consecutive pieces over the
 // threads of core/thread_team.hpp. Whether a loop should use threads at all: handing out
-// work costs about 0.5 us here, more than a short loop gains.
+// work costs about 1 us here (build/bench/agglo_team), more than a short loop gains.
 #include <algorithm>
 #include <vector>
 

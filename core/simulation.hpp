@@ -65,8 +65,8 @@ class Simulation {
   };
   std::vector<EngineTime> timings() const;
 
-  // Runs one step of every engine: begin_step(), then every engine's step(). Calls setup()
-  // first if not done yet.
+  // Runs one step of every engine: begin_step() (every engine's begin_step, then the particle
+  // pass), then every engine's step(). Calls setup() first if not done yet.
   void step();
   // The first phase of a step: every engine's begin_step, then the particle pass (see
   // Engine::move_piece). Public for tests that call the engines' step() themselves.

@@ -2,10 +2,12 @@
 // The threads of the per-step loops: the caller and OMP_NUM_THREADS - 1 workers that wait for
 // work by spinning, so that handing out a loop and joining it costs two cache-line hand-offs
 // (0.9-1.0 us in all on this machine: build/bench/agglo_team) instead of an OpenMP region's
-// fork and join (3.3 us: libgomp ends each one with a futex system call). A step has four or
-// five such loops, which is what bounded two threads on small scenes (docs/performance.md).
+// fork and join (3.3 us: libgomp ends each one with a futex system call). A step hands out
+// work twice (the particle pass and the law; a third time when the closing kick is observed),
+// plus a rebuild's phases when one is due; on small scenes these fixed costs weigh
+// (docs/performance.md, "Why the small scenes fall short on 2 threads").
 // While the machine has more runnable threads than this process has cores, waiting threads
-// also yield their cores now and then. Workers that find no work for a few milliseconds
+// also yield their cores now and then. Workers that find no work for about a millisecond
 // sleep, so an idle team does not hold the cores.
 //
 // The number of threads follows omp_get_max_threads() at each call (OMP_NUM_THREADS; tests

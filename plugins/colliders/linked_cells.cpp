@@ -4,13 +4,13 @@
 // particles). Cells are kept as a sorted array of packed cell keys, so memory follows the
 // particles, not the size of the domain.
 //
-// A rebuild (docs/performance.md) runs in parts, one per thread, each owning a range of
+// A rebuild (docs/performance-history.md, tenth pass) runs in parts, one per thread, each owning a range of
 // particle indices (a slab of cells once the particles are renumbered into cell order):
 //  1. every particle's cell key; the particle order sorted by key, starting from the previous
 //     build's order: each part its stretch (particles move little between builds, so an
 //     insertion sort is O(N); a radix sort when many cross cells, as a translating aggregate's
 //     do), then the stretches merged where they interleave (cell_order.hpp);
-//  2. the occupied cells as (key, first particle) runs and the columns of cells (same x, y),
+//  2. the occupied cells as (key, first position in cell order) runs and the columns of cells (same x, y),
 //     and the particles' positions and radii copied in cell order (contiguous reads in the
 //     pair search);
 //  3. each column's 4 forward neighbour columns;
@@ -38,8 +38,8 @@
 namespace agglo {
 namespace {
 
-// Below this many particles a parallel loop (the per-step check, a rebuild's parts) costs
-// more in thread wake-ups than it saves.
+// Below this many particles a rebuild (or a renumbering) runs in one part: more parts would
+// cost more in thread wake-ups than they save.
 constexpr long kParallelMin = 1024;
 // Candidates tested at once, without branches, in the pair search.
 constexpr uint32_t kWindow = 4;
@@ -53,8 +53,8 @@ class LinkedCells final : public Engine {
   EngineKind kind() const override { return EngineKind::Collider; }
 
   void setup(Simulation& sim) override {
-    // Renumbering particles at the start of a step is safe only if no law has looked at the
-    // step before us (laws keep per-particle scratch computed in begin_step).
+    // Renumbering particles at the start of a step is safe only if no law or integrator has
+    // begun the step before us (it would have begun it with the old numbering).
     // The particle pass's check of how far particles moved is this step's if no engine
     // before us in the list can move particles in its step() (a user's function can).
     sort_allowed_ = true, pass_check_valid_ = true;

@@ -465,7 +465,7 @@ int sim_contacts(lua_State* L) {
   return 1;
 }
 
-// {{name = engine, seconds = wall time}, ...} in engine order, then clear_forces.
+// {{name = engine, seconds = wall time}, ...} in engine order, then particle_pass.
 int sim_timings(lua_State* L) {
   const auto t = check_sim(L).timings();
   lua_createtable(L, int(t.size()), 0);

@@ -19,14 +19,16 @@ namespace agglo::lua {
 // Calls F; a thrown exception becomes a Lua error "file:line: message" at the caller.
 template <int (*F)(lua_State*)>
 int guarded(lua_State* L) {
-  std::string message;
-  try {
-    return F(L);
-  } catch (const std::exception& e) {
-    message = e.what();
-  }
-  luaL_where(L, 1);
-  lua_pushstring(L, message.c_str());
+  {
+    std::string message;
+    try {
+      return F(L);
+    } catch (const std::exception& e) {
+      message = e.what();
+    }
+    luaL_where(L, 1);
+    lua_pushlstring(L, message.data(), message.size());
+  }  // (Lua now holds a copy: the message is freed before lua_error's longjmp)
   lua_concat(L, 2);
   return lua_error(L);
 }

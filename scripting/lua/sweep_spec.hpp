@@ -30,7 +30,8 @@ struct SlurmOptions {
 };
 
 struct Spec {
-  std::string file, name, scene, out, overrides;  // overrides: " k=v ..." from the command line  // scene and out absolute
+  // scene and out: absolute paths; overrides: " k=v ..." from the command line
+  std::string file, name, scene, out, overrides;
   std::vector<std::pair<std::string, std::vector<Json>>> params;  // sorted by name
   std::vector<std::pair<std::string, Json>> fixed;
   double timeout = 0;  // seconds per case, 0: none

@@ -4,9 +4,9 @@
 // Every joule is booked: stored.* per mechanism, dissipated.* per mechanism. docs/physics.md
 // writes out the equations; ../shared/physics-reference.md has the numbers for ice.
 //
-// Per contact we keep the contact pointers in the two body frames, the contact radius (Newton
-// warm start), the twisting angle and the previous evaluation's spring displacements, forces and
-// stored energy (for the second-order energy bookings). The sub-model combination is a template
+// Per contact we keep the contact pointers in the two body frames, s = sqrt(a/a0) (the Newton
+// warm start), the twisting angle and the viscous normal force; the last evaluation's springs
+// and forces are rebuilt from these where they are needed (contact.hpp). The sub-model combination is a template
 // instantiation chosen once at construction, so a switched-off mechanism costs nothing.
 #include <algorithm>
 #include <array>

@@ -18,7 +18,7 @@
 
 namespace agglo::adhesive {
 
-// Contacts per batch: 64 lanes of ~80 doubles stay in L1.
+// Contacts per batch: 64 lanes of ~60 doubles (~70 with the corrections' scratch) stay in L1.
 constexpr int kBatch = 64;
 
 // Per-lane inputs, gathered from the particles and the contact state.

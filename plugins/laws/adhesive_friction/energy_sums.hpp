@@ -1,7 +1,7 @@
 #pragma once
 // law.adhesive_friction: the energies an evaluation books, summed exactly. Each contribution
 // is rounded to a whole number of quanta (2^-40, about 10^-12, of the energy unit F_c delta_c
-// of the smallest pair: 1.4e-29 J for ice grains of 0.1 um; docs/physics.md has what the
+// of the smallest pair: 3.6e-29 J for ice grains of 0.1 um; docs/physics.md has what the
 // rounding adds up to) and the whole numbers are added as integers.
 // Integer addition is associative, so the sums do not depend on the order of the additions:
 // not on the number of threads, on where the parts are cut, nor on which lanes of a vectorised
