@@ -63,7 +63,7 @@ def agglo_timing(args, file, steps, threads, out_json, core=None):
 def lammps_timing(args, file, steps, ranks, out_json):
     cmd = pinned(args, ranks) + ["/usr/bin/python3", "bench/lammps/run_lammps.py", "--particles", file, "--steps", str(steps),
            "--ranks", str(ranks), "--dt", "%.17g" % args.dt, "--shrink", "0", "--repeat", "1",
-           "--out-json", out_json]
+           "--skin-factor", "%g" % args.skin, "--out-json", out_json]
     run(cmd)
     with open(out_json) as f:
         r = json.load(f)
@@ -199,7 +199,7 @@ def main(argv=None):
                          "of the input into cell order, the counterpart of the atom sort LAMMPS makes in its "
                          "setup, outside its loop time)")
     ap.add_argument("--dt", type=float, default=0.05 * T_C)
-    ap.add_argument("--skin", type=float, default=0.1, help="agglo Verlet skin (r units); LAMMPS uses 0.1 r1")
+    ap.add_argument("--skin", type=float, default=0.1, help="Verlet skin of both codes, in radii (the main job uses 0.5)")
     ap.add_argument("--sort-every", type=int, default=0, help="agglo: renumber particles every K list builds")
     ap.add_argument("--agglo", default=os.path.join(ROOT, "build", "agglo"))
     ap.add_argument("--no-lammps", action="store_true", help="agglo only")

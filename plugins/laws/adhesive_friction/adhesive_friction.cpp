@@ -319,19 +319,26 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
 // 64-lane batch with four correction passes costs as much for one of them as for all.
 constexpr int kCorrectionLanes = 16;
 
-// Lanes [0, lanes) of a batch of N from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
+// The gather fetches the data of the pair kPrefetch ahead from scenes of kPrefetchFrom
+// particles on: the second particles of a pair are scattered (the first ones come in order,
+// which the hardware prefetcher follows), and beyond the caches each of them would be a wait.
+// Smaller scenes stay in the caches, where the ten prefetches a pair only cost (1 thread:
+// 0.953 of the time at 2 x 1000 grains, 0.967 at 2 x 5000, 1.007 at 2 x 25 000 without them,
+// but 1.17 at 2 x 50 000: docs/performance.md).
 constexpr int kPrefetch = 16;
+constexpr size_t kPrefetchFrom = 65536;
+
+// Lanes [0, lanes) of a batch of N from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
 template <bool Viscous, bool Corrections, int N>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
                   const BigVector<ContactState>& st, const uint32_t* idx, int q0, int nq,
                   int lanes, BatchIn& in) {
+  const int prefetch_end = p.size() >= kPrefetchFrom ? nq - kPrefetch : 0;
   for (int l = 0; l < lanes; ++l) {
     const int q = q0 + l;
     const size_t k = idx[q];
     const uint32_t i = pairs.first[k], j = pairs.second[k];
-    // The second particles of a pair are scattered (the first ones come in order, which the
-    // hardware prefetcher follows): fetch those a few pairs ahead.
-    if (q + kPrefetch < nq) {
+    if (q < prefetch_end) {
       const size_t kn = idx[q + kPrefetch];
       const uint32_t jn = pairs.second[kn];
       __builtin_prefetch(&p.pos[jn]);
