@@ -425,6 +425,32 @@ int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchCon
   return ns;
 }
 
+// Pairs [k_begin, k_end)'s outputs o[k - k_begin] onto the particles that `part` owns (all of
+// them without owners, a serial evaluation), in ascending pair order; a pair touching a
+// shared particle also leaves its output in shared_out[k - shared_lo] for the gather. (A
+// function of plain pointers: Eigen's vector stores may alias anything, and through the
+// loop's captured references every pointer would be loaded again after each store.)
+template <bool kRot>
+void add_block_forces(size_t k_begin, size_t k_end, int part, const int8_t* owner, const uint8_t* bonded,
+                      const uint32_t* first, const uint32_t* second, const PairOut* o, Vec3* force,
+                      Vec3* torque, PairOut* shared_out, size_t shared_lo) {
+  for (size_t k = k_begin; k < k_end; ++k) {
+    if (!bonded[k]) continue;
+    const uint32_t i = first[k], j = second[k];
+    const PairOut& ok = o[k - k_begin];
+    const bool own_i = !owner || owner[i] == part, own_j = !owner || owner[j] == part;
+    if (own_i) {
+      force[i] += ok.f;
+      if constexpr (kRot) torque[i] += ok.ti;
+    }
+    if (own_j) {
+      force[j] -= ok.f;
+      if constexpr (kRot) torque[j] += ok.tj;
+    }
+    if (!(own_i && own_j)) shared_out[k - shared_lo] = ok;
+  }
+}
+
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous>
 void kernel(AdhesiveFriction& law, Simulation& sim) {
   auto& p = sim.scene.particles;
@@ -495,21 +521,8 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
                                                                sums, scratch, o.data(), k_begin, nullptr);
       }
       // The block's forces onto its own particles; pairs not in contact contribute nothing.
-      for (size_t k = k_begin; k < k_end; ++k) {
-        if (!bonded[k]) continue;
-        const uint32_t i = first[k], j = second[k];
-        const PairOut& ok = o[k - k_begin];
-        const bool own_i = !parallel || owner[i] == part, own_j = !parallel || owner[j] == part;
-        if (own_i) {
-          p.force[i] += ok.f;
-          if constexpr (kRot) p.torque[i] += ok.ti;
-        }
-        if (own_j) {
-          p.force[j] -= ok.f;
-          if constexpr (kRot) p.torque[j] += ok.tj;
-        }
-        if (!(own_i && own_j)) law.out_[k - law.shared_lo_] = ok;  // for a shared particle's gather
-      }
+      add_block_forces<kRot>(k_begin, k_end, part, parallel ? owner : nullptr, bonded, first, second,
+                             o.data(), p.force.data(), p.torque.data(), law.out_.data(), law.shared_lo_);
     }
     part_sums[part] = sums;
     if (parallel) law.balance_.record(part, omp_get_wtime() - started);
