@@ -216,34 +216,42 @@ class AdhesiveFriction final : public Engine {
     elsewhere_.resize(size_t(parts));
     bool stale[ThreadTeam::kMaxThreads] = {};  // a part's pair naming a particle beyond n
     auto& team = ThreadTeam::instance();
+    // (The loops' bounds and pointers are locals: a store of an int8_t may alias anything, and
+    // through the captured references they would be loaded again after each one.)
     team.run(parts, [&](int part) {
       const size_t lo = particle_at(part), hi = particle_at(part + 1);
-      std::fill(owner_.begin() + long(lo), owner_.begin() + long(hi), kNoPair);
+      const size_t k_end = pair_at(part + 1);
+      int8_t* const owner = owner_.data();
+      std::fill(owner + lo, owner + hi, kNoPair);
       auto& away = elsewhere_[size_t(part)];
       away.clear();
-      for (size_t k = pair_at(part); k < pair_at(part + 1); ++k)
+      bool beyond = false;
+      for (size_t k = pair_at(part); k < k_end; ++k)
         for (const uint32_t x : {first[k], second[k]}) {
-          if (x >= n) stale[part] = true;
+          if (x >= n) beyond = true;
           else if (x < lo || x >= hi) away.push_back(x);
-          else owner_[x] = int8_t(part);  // (only this part writes here: a store, no test)
+          else owner[x] = int8_t(part);  // (only this part writes here: a store, no test)
         }
+      stale[part] = beyond;
     });
     if (std::any_of(stale, stale + parts, [](bool s) { return s; }))
       throw Error("pair table out of date (no collider before the law?)", kKey);
     team.run(parts, [&](int part) {
       const size_t lo = particle_at(part), hi = particle_at(part + 1);
+      int8_t* const owner = owner_.data();
       for (int other = 0; other < parts; ++other)
         for (const uint32_t x : elsewhere_[size_t(other)])
           if (x >= lo && x < hi) {
-            int8_t& o = owner_[x];
+            int8_t& o = owner[x];
             o = o == kNoPair || o == int8_t(other) ? int8_t(other) : kShared;
           }
     });
     size_t window[ThreadTeam::kMaxThreads][2];
     team.run(parts, [&](int part) {
+      const int8_t* const owner = owner_.data();
       size_t a = m, b = 0;
-      for (size_t k = pair_at(part); k < pair_at(part + 1); ++k)
-        if (owner_[first[k]] == kShared || owner_[second[k]] == kShared) a = std::min(a, k), b = k + 1;
+      for (size_t k = pair_at(part), k_end = pair_at(part + 1); k < k_end; ++k)
+        if (owner[first[k]] == kShared || owner[second[k]] == kShared) a = std::min(a, k), b = k + 1;
       window[part][0] = a, window[part][1] = b;
     });
     shared_lo_ = m, shared_hi_ = 0;
