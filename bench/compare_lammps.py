@@ -199,7 +199,7 @@ def main(argv=None):
                          "of the input into cell order, the counterpart of the atom sort LAMMPS makes in its "
                          "setup, outside its loop time)")
     ap.add_argument("--dt", type=float, default=0.05 * T_C)
-    ap.add_argument("--skin", type=float, default=0.1, help="Verlet skin of both codes, in radii (the main job uses 0.5)")
+    ap.add_argument("--skin", type=float, default=0.1, help="Verlet skin of both codes, in radii (the main job's: 0.5)")
     ap.add_argument("--sort-every", type=int, default=0, help="agglo: renumber particles every K list builds")
     ap.add_argument("--agglo", default=os.path.join(ROOT, "build", "agglo"))
     ap.add_argument("--no-lammps", action="store_true", help="agglo only")

@@ -1,7 +1,8 @@
 // What the machine charges for the things a 2-thread step is made of
 // (docs/performance-history.md, fifth pass, "The machine"): opening an OpenMP parallel loop, a
 // barrier, handing a cache line from one core to the other, a load from DRAM at a random
-// address, and streaming bandwidth on 1 and 2 threads. These bound what a second thread can gain on a small scene, whatever the code.
+// address, and streaming bandwidth on 1 and 2 threads. These bound what a second thread can
+// gain on a small scene, whatever the code.
 //   build/bench/agglo_machine [--benchmark_filter=...]      (threads: OMP_NUM_THREADS, default all)
 #include <benchmark/benchmark.h>
 #include <omp.h>

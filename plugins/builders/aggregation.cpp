@@ -265,10 +265,10 @@ const Registrar reg_bpca{FunctionPlugin{
     "build.bpca",
     "Ballistic particle-cluster aggregate (BPCA): each new grain comes along a uniformly random "
     "direction on a straight line whose offset is uniform over a disk of radius (an upper bound "
-    "of the max centre distance from the centre of mass, + 2 radius) and sticks at its first touch (exact "
-    "ray-sphere test on a sparse grid). Seeded and bit-reproducible. Returns particles in "
-    "group 0 centred on their centre of mass; N - 1 contacts, no other pair closer than "
-    "2 radius + clearance.",
+    "of the max centre distance from the centre of mass, + 2 radius) and sticks at its first "
+    "touch (exact ray-sphere test on a sparse grid). Seeded and bit-reproducible. Returns "
+    "particles in group 0 centred on their centre of mass; N - 1 contacts, no other pair "
+    "closer than 2 radius + clearance.",
     builder_specs(1000), false,
     [](const Params& p, Simulation*) -> FunctionResult { return build_bpca(options(p)); }}};
 

@@ -4,15 +4,16 @@
 // particles). Cells are kept as a sorted array of packed cell keys, so memory follows the
 // particles, not the size of the domain.
 //
-// A rebuild (docs/performance-history.md, tenth pass) runs in parts, one per thread, each owning a range of
-// particle indices (a slab of cells once the particles are renumbered into cell order):
+// A rebuild (docs/performance-history.md, tenth pass) runs in parts, one per thread, each
+// owning a range of particle indices (a slab of cells once the particles are renumbered into
+// cell order):
 //  1. every particle's cell key; the particle order sorted by key, starting from the previous
 //     build's order: each part its stretch (particles move little between builds, so an
 //     insertion sort is O(N); a radix sort when many cross cells, as a translating aggregate's
 //     do), then the stretches merged where they interleave (cell_order.hpp);
-//  2. the occupied cells as (key, first position in cell order) runs and the columns of cells (same x, y),
-//     and the particles' positions and radii copied in cell order (contiguous reads in the
-//     pair search);
+//  2. the occupied cells as (key, first position in cell order) runs and the columns of cells
+//     (same x, y), and the particles' positions and radii copied in cell order (contiguous
+//     reads in the pair search);
 //  3. each column's 4 forward neighbour columns;
 //  4. for every cell of a part's columns, its own particles and those of the 13 forward
 //     neighbour cells (the half shell: the next cell of its own column, and 3 consecutive keys

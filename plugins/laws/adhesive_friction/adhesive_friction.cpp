@@ -6,8 +6,9 @@
 //
 // Per contact we keep the contact pointers in the two body frames, s = sqrt(a/a0) (the Newton
 // warm start), the twisting angle and the viscous normal force; the last evaluation's springs
-// and forces are rebuilt from these where they are needed (contact.hpp). The sub-model combination is a template
-// instantiation chosen once at construction, so a switched-off mechanism costs nothing.
+// and forces are rebuilt from these where they are needed (contact.hpp). The sub-model
+// combination is a template instantiation chosen once at construction, so a switched-off
+// mechanism costs nothing.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -438,10 +439,11 @@ int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchCon
 // shared particle also leaves its output in shared_out[k - shared_lo] for the gather. (A
 // function of plain pointers: Eigen's vector stores may alias anything, and through the
 // loop's captured references every pointer would be loaded again after each store.)
-template <bool kRot>
-void add_block_forces(size_t k_begin, size_t k_end, int part, const int8_t* owner, const uint8_t* bonded,
-                      const uint32_t* first, const uint32_t* second, const PairOut* o, Vec3* force,
-                      Vec3* torque, PairOut* shared_out, size_t shared_lo) {
+template <bool Torques>
+void add_block_forces(size_t k_begin, size_t k_end, int part, const int8_t* owner,
+                      const uint8_t* bonded, const uint32_t* first, const uint32_t* second,
+                      const PairOut* o, Vec3* force, Vec3* torque, PairOut* shared_out,
+                      size_t shared_lo) {
   for (size_t k = k_begin; k < k_end; ++k) {
     if (!bonded[k]) continue;
     const uint32_t i = first[k], j = second[k];
@@ -449,11 +451,11 @@ void add_block_forces(size_t k_begin, size_t k_end, int part, const int8_t* owne
     const bool own_i = !owner || owner[i] == part, own_j = !owner || owner[j] == part;
     if (own_i) {
       force[i] += ok.f;
-      if constexpr (kRot) torque[i] += ok.ti;
+      if constexpr (Torques) torque[i] += ok.ti;
     }
     if (own_j) {
       force[j] -= ok.f;
-      if constexpr (kRot) torque[j] += ok.tj;
+      if constexpr (Torques) torque[j] += ok.tj;
     }
     if (!(own_i && own_j)) shared_out[k - shared_lo] = ok;
   }
@@ -529,8 +531,9 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
                                                                sums, scratch, o.data(), k_begin, nullptr);
       }
       // The block's forces onto its own particles; pairs not in contact contribute nothing.
-      add_block_forces<kRot>(k_begin, k_end, part, parallel ? owner : nullptr, bonded, first, second,
-                             o.data(), p.force.data(), p.torque.data(), law.out_.data(), law.shared_lo_);
+      add_block_forces<kRot>(k_begin, k_end, part, parallel ? owner : nullptr, bonded, first,
+                             second, o.data(), p.force.data(), p.torque.data(), law.out_.data(),
+                             law.shared_lo_);
     }
     part_sums[part] = sums;
     if (parallel) law.balance_.record(part, omp_get_wtime() - started);

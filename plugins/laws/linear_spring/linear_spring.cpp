@@ -1,7 +1,7 @@
 // A non-adhesive, frictionless linear spring-dashpot: F = k δ + c dδ/dt along the normal while
 // the spheres overlap (δ > 0). The force is not clamped, so with damping it can pull briefly
-// while the spheres separate. Exists to show that laws are swappable and as
-// an exactly elastic reference (c = 0) for integrator tests.
+// while the spheres separate. Exists to show that laws are swappable and as an exactly
+// elastic reference (c = 0) for integrator tests.
 #include <cmath>
 #include <limits>
 
@@ -87,7 +87,8 @@ class LinearSpring final : public Engine {
 const Registrar reg{EnginePlugin{
     "law.linear_spring", EngineKind::Law,
     "Linear spring-dashpot along the normal, F = k δ + c dδ/dt for overlap δ > 0 (not clamped: "
-    "with damping it can pull while the spheres separate); frictionless and non-adhesive. Books stored.normal and dissipated.viscous.",
+    "with damping it can pull while the spheres separate); frictionless and non-adhesive. "
+    "Books stored.normal and dissipated.viscous.",
     {real("stiffness", "N/m", 50, 1e-12, 1e12, "normal spring constant k"),
      real("damping", "N s/m", 0, 0, 1e6, "normal dashpot coefficient c (0: perfectly elastic)")},
     [](const Params& p) { return std::make_unique<LinearSpring>(p); }}};
