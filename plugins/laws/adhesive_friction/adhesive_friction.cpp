@@ -499,6 +499,8 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const uint32_t* const first = pairs.first.data();
   const uint32_t* const second = pairs.second.data();
   const int8_t* const owner = law.owner_.data();
+  const Vec3* const pos = p.pos.data();
+  const double apart2 = 4 * law.mono_r_ * law.mono_r_ * (1 + 1e-9);  // (batched: monodisperse)
 
   auto run_part = [&](int part) {
     const double started = parallel ? omp_get_wtime() : 0.0;
@@ -517,9 +519,12 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         // Pairs not in contact: a distance test, and the scalar code for the few that touch.
         // The bonded ones are listed for the vector path, so that its lanes are all contacts.
         std::array<uint32_t, kBlock> idx, slipping;
+        // A pair clearly apart (evaluate_pair's own first test) is passed over here: its
+        // output is never read, since only bonded pairs add forces.
         int nq = 0;
         for (size_t k = k_begin; k < k_end; ++k) {
           if (bonded[k]) idx[size_t(nq++)] = uint32_t(k);
+          else if ((pos[first[k]] - pos[second[k]]).squaredNorm() > apart2) continue;
           else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
         }
         // The contacts, then those of them whose rolling or sliding spring yields, with the
