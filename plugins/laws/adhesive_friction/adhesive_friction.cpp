@@ -267,6 +267,7 @@ class AdhesiveFriction final : public Engine {
   // step), 0 otherwise (the evaluation of the initial forces in Simulation::setup, a repeated
   // call, the warm-up evaluation after a restart).
   bool evaluated_ = false, begun_ = false;
+  bool prefetch_ = false;  // this evaluation's gather prefetches (kPrefetchFrom)
   size_t ch_stored_n_ = 0, ch_stored_r_ = 0, ch_stored_s_ = 0, ch_stored_t_ = 0;
   size_t ch_dis_c_ = 0, ch_dis_r_ = 0, ch_dis_s_ = 0, ch_dis_t_ = 0, ch_dis_v_ = 0;
 
@@ -328,21 +329,23 @@ BatchConst batch_constants(const AdhesiveFriction& law, double tau, double h) {
 // 64-lane batch with four correction passes costs as much for one of them as for all.
 constexpr int kCorrectionLanes = 16;
 
-// The gather fetches the data of the pair kPrefetch ahead from scenes of kPrefetchFrom
-// particles on: the second particles of a pair are scattered (the first ones come in order,
-// which the hardware prefetcher follows), and beyond the caches each of them would be a wait.
-// Smaller scenes stay in the caches, where the ten prefetches a pair only cost (1 thread:
-// 0.953 of the time at 2 x 1000 grains, 0.967 at 2 x 5000, 1.007 at 2 x 25 000 without them,
-// but 1.17 at 2 x 50 000: docs/performance.md).
+// The gather fetches the data of the pair kPrefetch ahead where each part (thread) has
+// kPrefetchFrom particles or more: the second particles of a pair are scattered (the first
+// ones come in order, which the hardware prefetcher follows), and beyond the caches each of
+// them would be a wait. What counts is one thread's share: it is what must fit in the caches of
+// the thread's core. Below, the ten prefetches a pair only cost. Interleaved A/B runs, time
+// with prefetches over time without (docs/performance.md): 1 thread 1.037 at 2 x 12 500
+// grains, 0.90-0.95 at 2 x 25 000; 2 threads 1.018 at 2 x 25 000, 0.96 at 2 x 37 500
+// and 0.95 at 2 x 50 000.
 constexpr int kPrefetch = 16;
-constexpr size_t kPrefetchFrom = 65536;
+constexpr size_t kPrefetchFrom = 32768;
 
 // Lanes [0, lanes) of a batch of N from the bonded pairs idx[q0], idx[q0 + 1], ... (of nq).
 template <bool Viscous, bool Corrections, int N>
 void gather_batch(const AdhesiveFriction& law, const Particles& p, const PairList& pairs,
                   const BigVector<ContactState>& st, const uint32_t* idx, int q0, int nq,
                   int lanes, BatchIn& in) {
-  const int prefetch_end = p.size() >= kPrefetchFrom ? nq - kPrefetch : 0;
+  const int prefetch_end = law.prefetch_ ? nq - kPrefetch : 0;
   for (int l = 0; l < lanes; ++l) {
     const int q = q0 + l;
     const size_t k = idx[q];
@@ -495,6 +498,7 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   auto pair_at = [&](int part) { return std::min(m, cuts[size_t(part)] * kCutUnit); };
   ExactSums part_sums[ThreadTeam::kMaxThreads];
   if (parallel) law.assign_owners(pairs, p.size(), cuts);
+  law.prefetch_ = p.size() / size_t(parts) >= kPrefetchFrom;
   const uint8_t* const bonded = pairs.bonded.data();
   const uint32_t* const first = pairs.first.data();
   const uint32_t* const second = pairs.second.data();
