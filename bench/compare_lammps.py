@@ -149,6 +149,20 @@ def targets(rows, threads):
         if vs:
             out.append("2 threads, LAMMPS 2 ranks / agglo (for reference): %s" %
                        ", ".join("N=%d: %.2f" % nr for nr in vs))
+            lead = {n: x for n, x in ratios}
+            pairs = [(n, x, lead[n]) for n, x in vs if n in lead]
+            out.append("2 threads, agglo's lead over LAMMPS at least its 1-thread lead: %s (%s)" % (
+                verdict(all(x >= l for _, x, l in pairs)),
+                ", ".join("N=%d: %.2f vs %.2f" % p for p in pairs)))
+        # A ratio of speed-ups favours the code with the longer step. In absolute terms: what a
+        # step on 2 threads or ranks costs beyond half the 1-thread step (the price of
+        # splitting it: hand-offs, waits, data crossing between the cores), in us per step.
+        extra = [(r["n_particles"],) + tuple(
+            1e6 * r["n_particles"] * (cost(r, code, 2) - cost(r, code, 1) / 2) for code in ("agglo", "lammps"))
+            for r in rows if all(cost(r, c, t) for c in ("agglo", "lammps") for t in (1, 2))]
+        if extra:
+            out.append("2 threads, a step's cost beyond half the 1-thread step (us per step): %s" %
+                       ", ".join("N=%d: agglo %.1f, LAMMPS %.1f" % e for e in extra))
     for t in threads:
         cs = [cost(r, "agglo", t) for r in rows if cost(r, "agglo", t)]
         if len(cs) > 1:
