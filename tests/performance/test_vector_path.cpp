@@ -1,10 +1,12 @@
 // The vectorised common path of law.adhesive_friction (plugins/laws/adhesive_friction/batch.hpp)
 // must be the general scalar code's physics, evaluated faster: an aggregate collision that
 // creates, breaks and yields contacts gives the same trajectories, contacts and booked energies
-// to round-off with vector_path = true and false.
+// to round-off with vector_path = true and false. And the route of a contact that yielded last
+// time (remember_yield) changes no bit.
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <map>
 
 #include "core/registry.hpp"
@@ -20,7 +22,7 @@ struct Outcome {
   std::map<std::string, double> energy;
 };
 
-Outcome collide(bool vector_path) {
+Outcome collide(bool vector_path, bool remember_yield = true) {
   auto& reg = Registry::instance();
   auto bpca = [&](double seed) {
     return std::get<ParticlesPtr>(
@@ -34,7 +36,8 @@ Outcome collide(bool vector_path) {
   sim.scene.particles = *start;
   sim.scene.dt = 1.368e-11;  // 0.05 t_c
   sim.add(reg.make_engine("collider.linked_cells", {{"skin", 0.5}}));
-  sim.add(reg.make_engine("law.adhesive_friction", {{"vector_path", vector_path}}));
+  sim.add(reg.make_engine("law.adhesive_friction",
+                          {{"vector_path", vector_path}, {"remember_yield", remember_yield}}));
   sim.add(reg.make_engine("integrator.velocity_verlet", {}));
   RunOptions o;
   o.steps = 3000;  // 41 ns: the projectile has ploughed ~1.6 um into the target
@@ -78,5 +81,33 @@ TEST_CASE("the vectorised contact path gives the scalar path's collision to roun
   for (const auto& [name, v] : ref.energy) {
     INFO(name << ": vector " << vec.energy.at(name) << ", scalar " << v);
     CHECK(std::abs(vec.energy.at(name) - v) < 1e-9 * scale);
+  }
+}
+
+// A contact that yielded at its last evaluation goes straight to the batch with the pointer
+// corrections; if it does not yield this time, that variant must give it the plain variant's
+// bits, or the results would depend on the route (and a restart, which forgets the marks,
+// would not continue bit for bit). Both variants compute such a contact by the same
+// expressions, but the compiler could round them differently (FMA contraction), as it did for
+// one rewrite of the corrections variant.
+TEST_CASE("sending yielded contacts straight to the corrections batch changes no bit",
+          "[performance][vector]") {
+  const Outcome routed = collide(true, true), plain_first = collide(true, false);
+  REQUIRE(plain_first.energy.at("dissipated.rolling") > 0);
+  REQUIRE(plain_first.energy.at("dissipated.sliding") > 0);
+  REQUIRE(routed.bonded == plain_first.bonded);
+  const auto& p = routed.p;
+  const auto& q = plain_first.p;
+  REQUIRE(p.size() == q.size());
+  size_t differ = 0;
+  for (size_t i = 0; i < p.size(); ++i)
+    differ += std::memcmp(p.pos[i].data(), q.pos[i].data(), 3 * sizeof(double)) != 0 ||
+              std::memcmp(p.vel[i].data(), q.vel[i].data(), 3 * sizeof(double)) != 0 ||
+              std::memcmp(p.angvel[i].data(), q.angvel[i].data(), 3 * sizeof(double)) != 0 ||
+              std::memcmp(p.orient[i].coeffs().data(), q.orient[i].coeffs().data(), 4 * sizeof(double)) != 0;
+  CHECK(differ == 0);
+  for (const auto& [name, v] : plain_first.energy) {
+    INFO(name);
+    CHECK(std::memcmp(&routed.energy.at(name), &v, sizeof(double)) == 0);
   }
 }

@@ -72,6 +72,7 @@ class AdhesiveFriction final : public Engine {
     viscous_channel_ = p.flag("viscous");
     viscous_ = viscous_channel_ && m_.t_vis > 0;
     vector_path_ = p.flag("vector_path");
+    remember_yield_ = p.flag("remember_yield");
     static const std::array<KernelFn, 16> table = make_table(std::make_index_sequence<16>{});
     kernel_ = table[(rolling_ ? 8 : 0) | (sliding_ ? 4 : 0) | (twisting_ ? 2 : 0) | (viscous_ ? 1 : 0)];
   }
@@ -181,6 +182,7 @@ class AdhesiveFriction final : public Engine {
   Material m_;
   bool mono_ = false;
   bool vector_path_ = true;
+  bool remember_yield_ = true;
   double mono_r_ = 0;
   PairConst mono_c_;
   // Parallel evaluations: each particle's owning part (kShared: its pairs lie in two parts),
@@ -268,6 +270,14 @@ class AdhesiveFriction final : public Engine {
   // call, the warm-up evaluation after a restart).
   bool evaluated_ = false, begun_ = false;
   bool prefetch_ = false;  // this evaluation's gather prefetches (kPrefetchFrom)
+  // Vector path with remember_yield: whether each pair's rolling or sliding spring yielded at
+  // its last evaluation (for the pair table of generation yielded_generation_). Such a contact
+  // mostly yields again, so it goes straight to the batches with corrections instead of being
+  // evaluated twice. Only a route: the variant with corrections gives a contact that does not
+  // yield the plain variant's bits (tests/performance/test_vector_path.cpp), so the marks may
+  // be lost at any time (a new pair table, a restart) without changing a result.
+  std::vector<uint8_t> yielded_;
+  uint64_t yielded_generation_ = 0;
   size_t ch_stored_n_ = 0, ch_stored_r_ = 0, ch_stored_s_ = 0, ch_stored_t_ = 0;
   size_t ch_dis_c_ = 0, ch_dis_r_ = 0, ch_dis_s_ = 0, ch_dis_t_ = 0, ch_dis_v_ = 0;
 
@@ -416,10 +426,11 @@ template <bool Rolling, bool Sliding, bool Twisting, bool Corrections>
 // The batches of the bonded pairs list[0 .. count): vectorised, each lane that is not ok by
 // the scalar code, except (plain variant) the slipping ones, which are listed in `slipping`
 // for the variant with corrections. Returns how many were listed. out[k - k0]: pair k's output.
+// The variant with corrections marks in yielded[k] (if given) whether pair k's pointers moved.
 template <bool Rolling, bool Sliding, bool Twisting, bool Viscous, bool Corrections>
 int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchConst& bc,
                 const uint32_t* list, int count, BatchIn& in, BatchOut& bo, ExactSums& sums,
-                PairConst& scratch, PairOut* out, size_t k0, uint32_t* slipping) {
+                PairConst& scratch, PairOut* out, size_t k0, uint32_t* slipping, uint8_t* yielded) {
   auto& st = ctx.st;
   int ns = 0;
   constexpr int N = Corrections ? kCorrectionLanes : kBatch;
@@ -429,6 +440,7 @@ int run_batches(const AdhesiveFriction& law, const PairLoop& ctx, const BatchCon
     sums.add(evaluate_batch<Rolling, Sliding, Twisting, Viscous, Corrections, N>(bc, in, bo));
     for (int l = 0; l < lanes; ++l) {
       const size_t k = list[size_t(q0 + l)];
+      if (Corrections && yielded) yielded[k] = bo.ok[l] != 0 && bo.moved[l] != 0;
       if (bo.ok[l] != 0) store_lane<Rolling, Sliding, Twisting, Corrections>(bo, l, st[k], out[k - k0]);
       else if (!Corrections && bo.slip[l] != 0) slipping[ns++] = uint32_t(k);
       else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, out[k - k0]);
@@ -505,6 +517,13 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
   const int8_t* const owner = law.owner_.data();
   const Vec3* const pos = p.pos.data();
   const double apart2 = 4 * law.mono_r_ * law.mono_r_ * (1 + 1e-9);  // (batched: monodisperse)
+  const bool remember = batched && law.remember_yield_;
+  if (remember && (law.yielded_generation_ != pairs.generation() || law.yielded_.size() != m)) {
+    if (law.yielded_.capacity() < m) law.yielded_.reserve(m + m / 8);  // (no allocation a step)
+    law.yielded_.assign(m, 0);
+    law.yielded_generation_ = pairs.generation();
+  }
+  uint8_t* const yielded = remember ? law.yielded_.data() : nullptr;
 
   auto run_part = [&](int part) {
     const double started = parallel ? omp_get_wtime() : 0.0;
@@ -521,23 +540,26 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
           evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
       } else {
         // Pairs not in contact: a distance test, and the scalar code for the few that touch.
-        // The bonded ones are listed for the vector path, so that its lanes are all contacts.
+        // The bonded ones are listed for the vector path, so that its lanes are all contacts:
+        // those that yielded last time straight for the batches with corrections.
         std::array<uint32_t, kBlock> idx, slipping;
         // A pair clearly apart (evaluate_pair's own first test) is passed over here: its
         // output is never read, since only bonded pairs add forces.
-        int nq = 0;
+        int nq = 0, ny = 0;
         for (size_t k = k_begin; k < k_end; ++k) {
-          if (bonded[k]) idx[size_t(nq++)] = uint32_t(k);
+          if (bonded[k]) (yielded && yielded[k] ? slipping[size_t(ny++)] : idx[size_t(nq++)]) = uint32_t(k);
           else if ((pos[first[k]] - pos[second[k]]).squaredNorm() > apart2) continue;
           else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
         }
-        // The contacts, then those of them whose rolling or sliding spring yields, with the
-        // pointer corrections (batches of slipping contacts only: the corrections cost each
-        // lane four passes).
+        // The contacts, then those whose rolling or sliding spring yields (or yielded last
+        // time), with the pointer corrections (batches of slipping contacts only: the
+        // corrections cost each lane four passes).
         const int ns = run_batches<Rolling, Sliding, Twisting, Viscous, false>(
-            law, ctx, bc, idx.data(), nq, in, bo, sums, scratch, o.data(), k_begin, slipping.data());
-        run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), ns, in, bo,
-                                                               sums, scratch, o.data(), k_begin, nullptr);
+            law, ctx, bc, idx.data(), nq, in, bo, sums, scratch, o.data(), k_begin, slipping.data() + ny,
+            nullptr);
+        run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), ny + ns, in,
+                                                               bo, sums, scratch, o.data(), k_begin, nullptr,
+                                                               yielded);
       }
       // The block's forces onto its own particles; pairs not in contact contribute nothing.
       add_block_forces<kRot>(k_begin, k_end, part, parallel ? owner : nullptr, bonded, first,
@@ -624,7 +646,12 @@ const Registrar reg{EnginePlugin{
      flag("vector_path", true,
           "monodisperse scenes: evaluate bonded contacts vectorised (those whose rolling or "
           "sliding spring yields in a second vector pass with the pointer corrections); "
-          "false: every contact by the general scalar code (same result to round-off, slower)")},
+          "false: every contact by the general scalar code (same result to round-off, slower)"),
+     flag("remember_yield", true,
+          "vector path: a contact whose rolling or sliding spring yielded at its last evaluation "
+          "goes straight to the pass with the pointer corrections (most yield again: one "
+          "evaluation instead of two); false: every contact first through the plain pass. The "
+          "same bits either way")},
     [](const Params& p) { return std::make_unique<AdhesiveFriction>(p); }}};
 
 }  // namespace
