@@ -44,7 +44,7 @@ return {
   -- No VTK/PNG per case, no progress bar in the logs.
   fixed = fixed,
   -- Slurm: one core per case at reduced size. At the paper's size 2 threads ran a whole case
-  -- (2 x 50 000 grains, 8 us) in 0.59 h here (docs/performance.md); more threads than 2 were
+  -- (2 x 50 000 grains, 8 us) in 0.56 h here (docs/performance.md); more threads than 2 were
   -- never measured. The time limit leaves room for slower cores and harder cases.
   slurm = { cpus_per_task = n >= 5000 and 2 or 1, time = n >= 5000 and "08:00:00" or "02:00:00" },
 }
