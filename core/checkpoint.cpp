@@ -185,6 +185,39 @@ void put_back(Simulation& sim, const Checkpoint& c, bool strict_states) {
   sim.allow_unstable_dt = c.allow_unstable_dt;
 }
 
+// Whether engine e (whose record is `now`) has the parameters recorded in `then`. A parameter
+// that the checkpoint does not name was added to the plugin after it was written: it matches
+// if it has its default value, so that a run resumes across such an upgrade (with the value
+// the writing agglo used).
+bool same_parameters(const Engine& e, const EngineRecord& now, const EngineRecord& then) {
+  auto find = [](const EngineRecord& r, const std::string& name) -> const ParamRecord* {
+    for (const auto& p : r.params)
+      if (p.name == name) return &p;
+    return nullptr;
+  };
+  for (const auto& p : then.params) {
+    const ParamRecord* q = find(now, p.name);
+    if (!q || !same(*q, p)) return false;
+  }
+  for (const auto& p : now.params) {
+    if (find(then, p.name)) continue;
+    const ParamSpec* spec = nullptr;
+    for (const auto& s : e.params().specs())
+      if (s.name == p.name) spec = &s;
+    if (!spec || spec->required) return false;
+    ParamValue def;
+    switch (spec->kind) {
+      case ParamKind::Bool: def = spec->def != 0; break;
+      case ParamKind::String: def = spec->def_text; break;
+      case ParamKind::Callback:
+      case ParamKind::Particles: return false;
+      default: def = spec->def;
+    }
+    if (!same(p, record(spec, p.name, def))) return false;
+  }
+  return true;
+}
+
 void check_engines(const Simulation& sim, const Checkpoint& c) {
   const auto& engines = sim.engines();
   auto list = [&]() {
@@ -197,10 +230,7 @@ void check_engines(const Simulation& sim, const Checkpoint& c) {
     const EngineRecord now = record(*engines[k]);
     const EngineRecord& then = c.engines[k];
     bool ok = now.name == then.name;
-    if (ok && EngineKind(then.kind) != EngineKind::Recorder) {
-      ok = now.params.size() == then.params.size();
-      for (size_t q = 0; ok && q < now.params.size(); ++q) ok = same(now.params[q], then.params[q]);
-    }
+    if (ok && EngineKind(then.kind) != EngineKind::Recorder) ok = same_parameters(*engines[k], now, then);
     if (!ok)
       throw Error("engine " + std::to_string(k + 1) + " is " + show(then) +
                       " in the checkpoint but " + show(now) + " in this simulation",

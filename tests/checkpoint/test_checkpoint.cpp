@@ -151,6 +151,31 @@ TEST_CASE("resume refuses a simulation with different engines", "[checkpoint]") 
   REQUIRE_THROWS_WITH(checkpoint::restore(fewer, c), Catch::Contains("3 engines"));
 }
 
+TEST_CASE("a parameter added since the checkpoint matches at its default value", "[checkpoint]") {
+  const fs::path dir = scratch("added_parameter");
+  auto sim = collision(true);
+  sim->run({.steps = 10});
+  checkpoint::save(*sim, (dir / "a.ckpt").string());
+  // As an agglo from before law.adhesive_friction had remember_yield would have written it.
+  auto c = checkpoint::read((dir / "a.ckpt").string());
+  auto& law = c.engines[1];
+  REQUIRE(law.name == "law.adhesive_friction");
+  const size_t before = law.params.size();
+  std::erase_if(law.params, [](const checkpoint::ParamRecord& p) { return p.name == "remember_yield"; });
+  REQUIRE(law.params.size() == before - 1);
+
+  auto resumed = collision(true);
+  checkpoint::restore(*resumed, c);
+  CHECK(resumed->scene.step == 10);
+
+  auto& reg = Registry::instance();
+  Simulation changed;
+  changed.add(reg.make_engine("collider.linked_cells", {}));
+  changed.add(reg.make_engine("law.adhesive_friction", {{"remember_yield", false}}));
+  changed.add(reg.make_engine("integrator.velocity_verlet", {}));
+  REQUIRE_THROWS_WITH(checkpoint::restore(changed, c), Catch::Contains("remember_yield=false"));
+}
+
 namespace {
 struct WithVector {  // not bytewise: saved through its Boost.Serialization serialize()
   std::vector<double> history;
