@@ -54,10 +54,12 @@ class CellOrder {
   }
 
  private:
-  // False (and half done, which a stable sort may start from) past the budget.
+  // False (and half done, which a stable sort may start from) past the budget: half a move per
+  // particle, and never under 8192 moves, which cost less than a radix sort of a stretch of a
+  // few thousand particles (docs/performance-history.md, eighteenth pass).
   bool insertion_sort(const std::vector<uint64_t>& key, size_t b, size_t e) {
     size_t work = 0;
-    const size_t budget = (e - b) / 2 + 1024;
+    const size_t budget = std::max((e - b) / 2 + 1024, size_t(8192));
     for (size_t k = b + 1; k < e; ++k) {
       const uint32_t v = order[k];
       const uint64_t kv = key[v];
@@ -71,13 +73,17 @@ class CellOrder {
 
   // LSD radix sort of order[b, e) (in the same stretch of the scratch): the cell coordinates
   // packed densely (as many bits per axis as the largest one needs: about 24 in all for 10^5
-  // grains), then 12 bits per counting pass, each stable.
+  // grains), then counting passes of at most 12 bits, each stable. The bits are spread evenly
+  // over the fewest passes (15 bits: two of 8), since clearing and summing the buckets is most
+  // of a pass over a thousand particles.
   void radix_sort(const std::vector<uint64_t>& key, const uint64_t grid_max[3], size_t b, size_t e) {
-    constexpr int kDigit = 12;
-    constexpr size_t kBuckets = size_t(1) << kDigit;
+    constexpr int kMaxDigit = 12;
     const uint64_t mask = (uint64_t(1) << kBits) - 1;
     const int by = std::bit_width(grid_max[1]), bz = std::bit_width(grid_max[2]);
     const int bits = std::bit_width(grid_max[0]) + by + bz;
+    const int passes = std::max(1, (bits + kMaxDigit - 1) / kMaxDigit);
+    const int digit_bits = (bits + passes - 1) / passes;
+    const size_t buckets = size_t(1) << digit_bits;
     uint64_t* const dense = dense_.data();
     uint64_t* const tmp = dense_tmp_.data();
     uint32_t* const otmp = order_tmp_.data();
@@ -86,18 +92,18 @@ class CellOrder {
       const uint64_t x = key[o[k]];
       dense[k] = ((x >> (2 * kBits)) << (by + bz)) | (((x >> kBits) & mask) << bz) | (x & mask);
     }
-    uint32_t count[kBuckets];
+    uint32_t count[size_t(1) << kMaxDigit];
     bool in_tmp = false;
-    for (int shift = 0; shift < bits; shift += kDigit) {
+    for (int shift = 0; shift < bits; shift += digit_bits) {
       uint64_t* const from = in_tmp ? tmp : dense;
       uint64_t* const to = in_tmp ? dense : tmp;
       uint32_t* const ofrom = in_tmp ? otmp : o;
       uint32_t* const oto = in_tmp ? o : otmp;
-      std::fill(count, count + kBuckets, 0u);
-      const uint64_t digit = kBuckets - 1;
+      std::fill(count, count + buckets, 0u);
+      const uint64_t digit = buckets - 1;
       for (size_t k = b; k < e; ++k) ++count[(from[k] >> shift) & digit];
       uint32_t sum = uint32_t(b);
-      for (auto& c : count) sum += c, c = sum - c;  // exclusive prefix sums: each digit's start
+      for (size_t d = 0; d < buckets; ++d) sum += count[d], count[d] = sum - count[d];  // each digit's start
       for (size_t k = b; k < e; ++k) {
         const uint32_t at = count[(from[k] >> shift) & digit]++;
         to[at] = from[k], oto[at] = ofrom[k];
