@@ -48,9 +48,12 @@ print(string.format("aggregates: %d + %d grains, R_c = %.3f + %.3f um, built in 
 local sim = agglo.simulation{ dt = dt }
 sim:add_particles(pair)
 -- skin 0.5 r: fewer list rebuilds while grains move at tens of m/s (~12 % faster than 0.1).
--- sort_every = K renumbers the grains into cell order every K list builds: a quarter less time
--- at 10^5 grains (docs/performance.md), off by default because indices then change mid-run.
-sim:add(agglo.collider.linked_cells{ skin = arg.skin or 0.5, sort_every = arg.sort_every or 0 })
+-- sort_every = 4 renumbers the grains into cell order every 4 list builds, so that each
+-- thread's grains stay together in space: 1.6 times faster here on 2 threads (the aggregates
+-- are built in no spatial order), a quarter less time at 10^5 grains (docs/performance.md).
+-- Grain indices then change during the run (no recorder here uses them; a resumed run
+-- renumbers as the original did). sort_every=0 keeps them.
+sim:add(agglo.collider.linked_cells{ skin = arg.skin or 0.5, sort_every = arg.sort_every or 4 })
 sim:add(agglo.law.adhesive_friction(law_options))
 sim:add(agglo.integrator.velocity_verlet{})
 sim:add(agglo.monitor.energy_guard{})          -- an exploding energy stops the run

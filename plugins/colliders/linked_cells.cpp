@@ -27,6 +27,7 @@
 // before any other engine looks at the step).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 
@@ -77,7 +78,51 @@ class LinkedCells final : public Engine {
   }
 
   void step(Simulation& sim) override {
+    // After a restore the pair table is the checkpoint's: the list of the build that ref_ is
+    // the positions of.
+    if (adopt_pairs_) adopt_pairs_ = false, generation_ = sim.scene.pairs.generation();
     if (needs_rebuild(sim)) rebuild(sim);
+  }
+
+  // Checkpoints: what decides when lists are built and particles renumbered, and into which
+  // order (the positions at the last build, the build count, a renumbering due and the cell
+  // order), so that a resumed run builds and renumbers at the steps of the run it continues,
+  // with its bits. (Without it the resumed run would build at once and count builds afresh.)
+  std::string save_state() const override {
+    std::string b(kStateTag);
+    auto put = [&b](const void* data, size_t bytes) { b.append(static_cast<const char*>(data), bytes); };
+    const uint64_t n = ref_.size(), m = cell_order_.order.size();
+    const uint8_t pending = sort_pending_;
+    put(&builds_, sizeof builds_), put(&pending, 1);
+    put(&n, sizeof n), put(ref_.data(), n * sizeof(Vec3));
+    put(&m, sizeof m), put(cell_order_.order.data(), m * sizeof(uint32_t));
+    return b;
+  }
+  void load_state(const std::string& bytes) override {
+    if (bytes.empty()) return;  // a checkpoint of an older version: the restored build stands
+    size_t at = 0;
+    auto get = [&](void* data, size_t size) {
+      if (bytes.size() - at < size) throw Error("collider state truncated", "collider.linked_cells");
+      std::memcpy(data, bytes.data() + at, size), at += size;
+    };
+    char tag[sizeof kStateTag - 1];
+    get(tag, sizeof tag);
+    if (std::memcmp(tag, kStateTag, sizeof tag) != 0) throw Error("collider state of an unknown format", "collider.linked_cells");
+    uint64_t builds = 0, n = 0, m = 0;
+    uint8_t pending = 0;
+    get(&builds, sizeof builds), get(&pending, 1);
+    get(&n, sizeof n);
+    if (n > bytes.size() / sizeof(Vec3)) throw Error("collider state truncated", "collider.linked_cells");
+    BigVector<Vec3> ref(n);
+    get(ref.data(), n * sizeof(Vec3));
+    get(&m, sizeof m);
+    if (m > bytes.size() / sizeof(uint32_t)) throw Error("collider state truncated", "collider.linked_cells");
+    std::vector<uint32_t> order(m);
+    get(order.data(), m * sizeof(uint32_t));
+    builds_ = builds, sort_pending_ = pending != 0;
+    ref_.swap(ref);
+    cell_order_.order.swap(order);
+    adopt_pairs_ = true;
   }
 
   uint64_t builds() const { return builds_; }
@@ -433,9 +478,11 @@ class LinkedCells final : public Engine {
     generation_ = sim.scene.pairs.generation();
   }
 
+  static constexpr char kStateTag[] = "linked_cells 1\n";  // save_state's format
   double skin_ratio_, skin_ = 0;
   uint64_t sort_every_ = 0, builds_ = 0;
   bool sort_allowed_ = true, sort_pending_ = false, pass_check_valid_ = true;
+  bool adopt_pairs_ = false;  // restored from a checkpoint: keep its pair table (step())
   double moved2_[ThreadTeam::kMaxThreads] = {};  // per piece of the particle pass
   BigVector<Vec3> ref_;  // positions at the last build
   uint64_t generation_ = 0;

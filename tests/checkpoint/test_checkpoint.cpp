@@ -43,7 +43,7 @@ void spit(const fs::path& p, const std::string& s) {
 }
 
 // A collision of two small BPCA ice aggregates with the adhesive law (or the linear spring).
-std::unique_ptr<Simulation> collision(bool adhesive) {
+std::unique_ptr<Simulation> collision(bool adhesive, const std::map<std::string, ParamValue>& collider = {}) {
   auto& reg = Registry::instance();
   auto target = std::get<ParticlesPtr>(reg.call("build.bpca", {{"n", 10.0}, {"seed", 1.0}, {"overlap", 1e-10}}, nullptr));
   auto projectile = std::get<ParticlesPtr>(reg.call("build.bpca", {{"n", 10.0}, {"seed", 2.0}, {"overlap", 1e-10}}, nullptr));
@@ -54,7 +54,7 @@ std::unique_ptr<Simulation> collision(bool adhesive) {
   auto sim = std::make_unique<Simulation>();
   sim->scene.dt = 1.3e-11;
   sim->scene.particles.append(*pair);
-  sim->add(reg.make_engine("collider.linked_cells", {}));
+  sim->add(reg.make_engine("collider.linked_cells", collider));
   if (adhesive) sim->add(reg.make_engine("law.adhesive_friction", {}));
   else sim->add(reg.make_engine("law.linear_spring", {{"stiffness", 50.0}, {"damping", 1e-9}}));
   sim->add(reg.make_engine("integrator.velocity_verlet", {}));
@@ -114,6 +114,28 @@ TEST_CASE("restore continues bit for bit (adhesive law and linear spring)", "[ch
     checkpoint::restore(*set_up, checkpoint::read(file));
     set_up->run({.steps = 900});
     require_identical(*ref, *set_up);
+  }
+}
+
+TEST_CASE("restore continues bit for bit while the collider renumbers the particles",
+          "[checkpoint][collider]") {
+  // The collider renumbers at every list build (sort_every = 1): a resumed run must build its
+  // lists and renumber at the same steps, with the same cell order, as the run it continues.
+  // Checkpoints at several steps, so that some fall between a build and its renumbering.
+  const std::map<std::string, ParamValue> renumbering{{"sort_every", 1.0}};
+  auto ref = collision(true, renumbering);
+  ref->run({.steps = 1500});
+  for (const int at : {300, 611, 1007}) {
+    INFO("checkpoint at step " << at);
+    const fs::path dir = scratch("restore_renumbering_" + std::to_string(at));
+    const std::string file = (dir / "mid.ckpt").string();
+    auto first = collision(true, renumbering);
+    first->run({.steps = uint64_t(at)});
+    checkpoint::save(*first, file);
+    auto resumed = collision(true, renumbering);
+    checkpoint::restore(*resumed, checkpoint::read(file));
+    resumed->run({.steps = uint64_t(1500 - at)});
+    require_identical(*ref, *resumed);
   }
 }
 
