@@ -31,9 +31,10 @@ local grids = {
 local g = grids[grid] or error("grid must be full, reduced or tiny, not '" .. tostring(grid) .. "'")
 
 local fixed = { n = n, snapshots = 0, picture = false, progress = false }
--- Large aggregates are renumbered into cell order every 4 list builds: at 10^5 grains that
--- takes a quarter less time (docs/performance.md). Grain indices then change mid-run; the
--- analysis goes by aggregate, not index. (Only there: a fixed value is part of each case's id.)
+-- The scene renumbers the grains into cell order every 4 list builds (its default since the
+-- eighteenth performance pass; before, only large aggregates asked for it, here). Grain indices
+-- then change mid-run; the analysis goes by aggregate, not index. The value stays named for
+-- large aggregates because a fixed value is part of each case's id.
 if n >= 5000 then fixed.sort_every = 4 end
 
 return {
