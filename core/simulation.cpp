@@ -174,6 +174,7 @@ uint64_t Simulation::run(const RunOptions& o) {
     throw;
   }
   settle();
+  if (o.before_finish) o.before_finish(*this);
   bar.finish(done, scene.time);
   for (auto& e : engines_) e->finish(*this);
   return done;

@@ -34,6 +34,10 @@ struct RunOptions {
   double time = 0;     // or until scene.time reaches this duration from the start (0: not used)
   std::function<bool(Simulation&)> until;  // or until this returns true (checked every step)
   bool progress = false;                   // progress bar on stderr
+  // Called once the run has stopped and settled, before the engines finish: a caller whose
+  // runs a signal stops takes its checkpoint here, so that the recorders' state in it is that
+  // of the last step and not of their final flush (a resumed run then writes the same files).
+  std::function<void(Simulation&)> before_finish;
 };
 
 class Simulation {

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "core/checkpoint.hpp"
@@ -152,8 +153,12 @@ uint64_t run_simulation(lua_State* L, Simulation& sim, RunOptions o) {
   sim.info["run.start"] = std::to_string(start);
   uint64_t done = 0;
   int sig = 0;
+  std::optional<checkpoint::Checkpoint> stopped;  // the state a signal stopped the run in
   try {
     checkpoint::SignalGuard guard(sim);
+    o.before_finish = [&](Simulation& s) {
+      if (guard.signal()) stopped = checkpoint::capture(s);
+    };
     done = sim.run(o);
     sig = guard.signal();
   } catch (const std::exception& e) {
@@ -169,7 +174,7 @@ uint64_t run_simulation(lua_State* L, Simulation& sim, RunOptions o) {
   }
   if (sig) {
     const std::string path = checkpoint::default_path(sim);
-    checkpoint::Checkpoint c = checkpoint::capture(sim);
+    checkpoint::Checkpoint c = stopped ? std::move(*stopped) : checkpoint::capture(sim);
     c.run_active = true;  // the interrupted run continues on resume
     checkpoint::write(c, path);
     throw Error(std::string("stopped by ") + checkpoint::signal_name(sig) + " at step " +

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <memory>
 #include <numeric>
+#include <optional>
 
 #include "core/checkpoint.hpp"
 #include "core/error.hpp"
@@ -279,15 +280,19 @@ uint64_t sim_run(PySim& s, uint64_t steps, double time, bp::object stop_when, bo
   if (!stop_when.is_none()) o.until = [stop_when](Simulation& x) { return bool(stop_when(borrowed(x))); };
   uint64_t done = 0;
   int sig = 0;
+  std::optional<checkpoint::Checkpoint> stopped;  // the state a signal stopped the run in
   {
     // Ctrl-C (or SIGTERM) stops the run after the current step and writes a checkpoint.
     checkpoint::SignalGuard guard(sim);
+    o.before_finish = [&](Simulation& x) {
+      if (guard.signal()) stopped = checkpoint::capture(x);
+    };
     done = sim.run(o);
     sig = guard.signal();
   }
   if (sig) {
     const std::string path = checkpoint::default_path(sim);
-    checkpoint::Checkpoint c = checkpoint::capture(sim);
+    checkpoint::Checkpoint c = stopped ? std::move(*stopped) : checkpoint::capture(sim);
     c.run_active = true;
     checkpoint::write(c, path);
     throw Error(std::string("stopped by ") + checkpoint::signal_name(sig) + " at step " +

@@ -445,4 +445,7 @@ TEST_CASE("an aggregate collision killed with SIGTERM midway resumes to the same
   REQUIRE(run_agglo(dir, std::string("resume ") + checkpoint::kDefaultFile, &out) == 0);
   INFO(out);
   REQUIRE(summary_without_wall_time(dir / "killed/summary.json") == full);
+  // The checkpoint holds the recorders' state of the last step, not their final flush at the
+  // signal, so the resumed energy.csv has no extra row there: the same file, byte for byte.
+  CHECK(slurp(dir / "killed/energy.csv") == slurp(dir / "full/energy.csv"));
 }
