@@ -347,7 +347,12 @@ void write(const Checkpoint& c, const std::string& path) {
   f.commit();
 }
 
-void save(const Simulation& sim, const std::string& path) { write(capture(sim), path); }
+void save(Simulation& sim, const std::string& path) {
+  // Before its first run a simulation is set up here (its initial forces evaluated), so that
+  // the saved state is the one its first step starts from, as after a restore.
+  sim.setup();
+  write(capture(sim), path);
+}
 
 Checkpoint read(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -103,7 +103,8 @@ struct Checkpoint {
 Checkpoint capture(const Simulation& sim);
 // Writes atomically (temporary file, then rename); throws agglo::Error on failure.
 void write(const Checkpoint& c, const std::string& path);
-void save(const Simulation& sim, const std::string& path);
+// capture + write; a simulation not set up yet is set up first (initial forces evaluated).
+void save(Simulation& sim, const std::string& path);
 // Reads and validates; throws agglo::Error "<path>: <problem>" for a missing, truncated,
 // corrupt or incompatible file.
 Checkpoint read(const std::string& path);

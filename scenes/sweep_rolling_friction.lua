@@ -31,10 +31,10 @@ local grids = {
 local g = grids[grid] or error("grid must be full, reduced or tiny, not '" .. tostring(grid) .. "'")
 
 local fixed = { n = n, snapshots = 0, picture = false, progress = false }
--- The scene renumbers the grains into cell order every 4 list builds (its default since the
--- eighteenth performance pass; before, only large aggregates asked for it, here). Grain indices
--- then change mid-run; the analysis goes by aggregate, not index. The value stays named for
--- large aggregates because a fixed value is part of each case's id.
+-- The scene renumbers the grains into cell order every 4 list builds by default; grain
+-- indices then change mid-run, and the analysis goes by aggregate, not index. Large aggregates
+-- still name the value, as they did before it was the default: a fixed value is part of each
+-- case's id.
 if n >= 5000 then fixed.sort_every = 4 end
 
 return {

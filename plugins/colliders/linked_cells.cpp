@@ -89,6 +89,7 @@ class LinkedCells final : public Engine {
   // order), so that a resumed run builds and renumbers at the steps of the run it continues,
   // with its bits. (Without it the resumed run would build at once and count builds afresh.)
   std::string save_state() const override {
+    if (ref_.empty()) return {};  // no list built yet: a resumed run builds as this one will
     std::string b(kStateTag);
     auto put = [&b](const void* data, size_t bytes) { b.append(static_cast<const char*>(data), bytes); };
     const uint64_t n = ref_.size(), m = cell_order_.order.size();

@@ -121,16 +121,17 @@ TEST_CASE("restore continues bit for bit while the collider renumbers the partic
           "[checkpoint][collider]") {
   // The collider renumbers at every list build (sort_every = 1): a resumed run must build its
   // lists and renumber at the same steps, with the same cell order, as the run it continues.
-  // Checkpoints at several steps, so that some fall between a build and its renumbering.
+  // Checkpoints at several steps, so that some fall between a build and its renumbering, and
+  // one before the first run (no list built yet).
   const std::map<std::string, ParamValue> renumbering{{"sort_every", 1.0}};
   auto ref = collision(true, renumbering);
   ref->run({.steps = 1500});
-  for (const int at : {300, 611, 1007}) {
+  for (const int at : {0, 300, 611, 1007}) {
     INFO("checkpoint at step " << at);
     const fs::path dir = scratch("restore_renumbering_" + std::to_string(at));
     const std::string file = (dir / "mid.ckpt").string();
     auto first = collision(true, renumbering);
-    first->run({.steps = uint64_t(at)});
+    if (at > 0) first->run({.steps = uint64_t(at)});
     checkpoint::save(*first, file);
     auto resumed = collision(true, renumbering);
     checkpoint::restore(*resumed, checkpoint::read(file));
