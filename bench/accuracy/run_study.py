@@ -152,8 +152,11 @@ def two_cmd(runner, name, overrides):
 
 def agg_cmd(runner, name, overrides):
     out = runner.path(name)
+    # sort_every=0: the study's figures in docs/accuracy.md were made before the scene renumbered
+    # its grains by default; renumbering changes only round-off, and pinning it keeps every
+    # figure reproducible to the last digit.
     return [runner.binary, "run", COLL] + kv(overrides) + [f"out={out}", "snapshots=0", "picture=false",
-                                                   "progress=false"]
+                                                   "progress=false", "sort_every=0"]
 
 
 def agg_name(n, seed, dt, tol=1e-12, sw=""):
