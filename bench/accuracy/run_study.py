@@ -354,7 +354,7 @@ def main():
     ref_dt = cfg["agg_dts"][0]
     w("\n## 2. Reference aggregate collision\n")
     a0 = A[(ref_dt, seeds[0])]
-    w(f"`scenes/aggregate_collision.lua n={n0} t_end={t_end:g}` (two BPCA aggregates of {n0} grains, "
+    w(f"`scenes/aggregate_collision.lua n={n0} t_end={t_end:g} sort_every=0` (two BPCA aggregates of {n0} grains, "
       f"v = 39.8 m/s, B² = 0.5, the paper's ice; {a0['contacts0']} initial contacts), seeds "
       f"{', '.join(map(str, seeds))} (the seed sets both aggregates and the impact geometry). By "
       f"t_end = {t_end * 1e6:g} µs the fragments have separated and ≳95 % of the final dissipation "
