@@ -209,36 +209,62 @@ BatchQuanta evaluate_batch(const BatchConst& constants, const BatchIn& in, Batch
       }
     }
   }
-  int64_t q_r = 0, q_s = 0, q_t = 0, q_v = 0;
-#pragma omp simd reduction(+ : q_r, q_s, q_t, q_v)
+  // JKR: Newton on f(s) = 3 s^4 - 2 s - delta/delta0 from the warm start
+  // (jkr::Contact::solve_s_warm, without its rare branches), before the main loop: from the
+  // warm start two steps converge for nearly every contact, and the batches that need no more
+  // skip the other two (each step has a division). One hit at tens of m/s moves by a good
+  // part of delta0 in a step and needs up to four; a lane takes the first step that
+  // converged, so the result does not depend on whether the batch computed all four.
+  // conv: converged after the step (solve_s_warm's rule); good: the scalar solve would not
+  // clamp, nor restart from a safe bound (left of the root with a small slope).
+  alignas(64) double dist_of[N], s_of[N], solved[N];
+  int more = 0;
+#pragma omp simd reduction(| : more)
   for (int l = 0; l < N; ++l) {
     const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
     const double dist = __builtin_sqrt(dx * dx + dy * dy + dz * dz);
     const double delta = c.sum_r - dist;
-    const double inv_dist = 1 / dist;
-    const double nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
-    bool ok = (in.bonded[l] != 0) & (delta >= -c.delta_c);
-
-    // JKR: Newton on f(s) = 3 s^4 - 2 s - delta/delta0 from the warm start
-    // (jkr::Contact::solve_s_warm, without its rare branches).
     const double rhs = delta / c.delta0;
-    ok = ok & (rhs > c.rhs_min);
-    // Four steps, all computed (lanes take the first that converged): from the warm start two
-    // converge for a resting contact, one hit at tens of m/s moves by a good part of delta0 in
-    // a step and needs more. conv: converged after
-    // the step (solve_s_warm's rule); good: the scalar solve would not clamp, nor restart from
-    // a safe bound (left of the root with a small slope).
     const double s0 = in.sx[l];
-    double fp0, fp1, fp2, fp3;
+    double fp0, fp1;
     const double s1 = newton_step(s0, rhs, fp0), s2 = newton_step(s1, rhs, fp1);
-    const double s3 = newton_step(s2, rhs, fp2), s4 = newton_step(s3, rhs, fp3);
     const bool restart = (3 * s0 * s0 * s0 * s0 - 2 * s0 - rhs < 0) & (fp0 < 1);
     const bool c1 = converged(s0, s1, fp0, c.tol), c2 = converged(s1, s2, fp1, c.tol);
-    const bool c3 = converged(s2, s3, fp2, c.tol), c4 = converged(s3, s4, fp3, c.tol);
     const bool g1 = (fp0 > 0) & (s1 >= c.s_min), g2 = (fp1 > 0) & (s2 >= c.s_min);
-    const bool g3 = (fp2 > 0) & (s3 >= c.s_min), g4 = (fp3 > 0) & (s4 >= c.s_min);
-    ok = ok & !restart & g1 & (c1 | (g2 & (c2 | (g3 & (c3 | (g4 & c4))))));
-    const double s = c1 ? s1 : c2 ? s2 : c3 ? s3 : s4;
+    const bool base = (in.bonded[l] != 0) & (delta >= -c.delta_c) & (rhs > c.rhs_min) & !restart & g1;
+    dist_of[l] = dist;
+    s_of[l] = c1 ? s1 : s2;
+    solved[l] = base & (c1 | (g2 & c2)) ? 1.0 : 0.0;
+    more |= int(base & g2 & !c1 & !c2);
+  }
+  if (more) {
+#pragma omp simd
+    for (int l = 0; l < N; ++l) {
+      const double delta = c.sum_r - dist_of[l];
+      const double rhs = delta / c.delta0;
+      const double s0 = in.sx[l];
+      double fp0, fp1, fp2, fp3;
+      const double s1 = newton_step(s0, rhs, fp0), s2 = newton_step(s1, rhs, fp1);
+      const double s3 = newton_step(s2, rhs, fp2), s4 = newton_step(s3, rhs, fp3);
+      const bool restart = (3 * s0 * s0 * s0 * s0 - 2 * s0 - rhs < 0) & (fp0 < 1);
+      const bool c1 = converged(s0, s1, fp0, c.tol), c2 = converged(s1, s2, fp1, c.tol);
+      const bool c3 = converged(s2, s3, fp2, c.tol), c4 = converged(s3, s4, fp3, c.tol);
+      const bool g1 = (fp0 > 0) & (s1 >= c.s_min), g2 = (fp1 > 0) & (s2 >= c.s_min);
+      const bool g3 = (fp2 > 0) & (s3 >= c.s_min), g4 = (fp3 > 0) & (s4 >= c.s_min);
+      const bool base = (in.bonded[l] != 0) & (delta >= -c.delta_c) & (rhs > c.rhs_min) & !restart & g1;
+      s_of[l] = c1 ? s1 : c2 ? s2 : c3 ? s3 : s4;
+      solved[l] = base & (c1 | (g2 & (c2 | (g3 & (c3 | (g4 & c4)))))) ? 1.0 : 0.0;
+    }
+  }
+  int64_t q_r = 0, q_s = 0, q_t = 0, q_v = 0;
+#pragma omp simd reduction(+ : q_r, q_s, q_t, q_v)
+  for (int l = 0; l < N; ++l) {
+    const double dx = in.dx[l], dy = in.dy[l], dz = in.dz[l];
+    const double dist = dist_of[l];
+    const double inv_dist = 1 / dist;
+    const double nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
+    bool ok = solved[l] != 0;
+    const double s = s_of[l];
     const double x = s * s;
     const double fjkr = 4 * c.Fc * (x * x * x - x * s);
     const double vx = in.vx[l], vy = in.vy[l], vz = in.vz[l];
