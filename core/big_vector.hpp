@@ -1,12 +1,15 @@
 #pragma once
 // BigVector: the arrays that every step streams through (the particles' fields, the pair table
-// and its states). Blocks of 2 MiB and more are mapped 2 MiB-aligned, with transparent huge
-// pages requested, so that a scene of 10^5 grains needs a few dozen TLB entries a step instead
-// of thousands of 4 KiB pages' worth (docs/performance-history.md, thirteenth pass: 11 % less
-// time per step at 10^5 grains on one thread, 8 % on two). Smaller blocks are ordinary
-// allocations.
-// Where the kernel grants no huge pages (transparent_hugepage "never"), only the alignment
-// differs. An array's tail beyond its last whole huge page keeps small pages.
+// and its states). Blocks of 512 KiB and more are mapped in whole 2 MiB huge pages (transparent
+// huge pages requested), so that a scene of 10^5 grains needs a few dozen TLB entries a step
+// instead of thousands of 4 KiB pages' worth (docs/performance-history.md, thirteenth pass:
+// 11 % less time per step at 10^5 grains on one thread, 8 % on two). Blocks from 512 KiB to
+// 2 MiB, and the tails beyond a block's last whole huge page, came to huge pages in the
+// twentieth pass: 8-9 % less time at 2 x 25 000 and 2 x 37 500 grains, whose arrays of
+// 0.6-1.6 MB had none. The price is memory: a block takes whole huge pages, up to 2 MiB more
+// than it needs. Smaller blocks are ordinary allocations.
+// Where the kernel grants no huge pages (transparent_hugepage "never"), only the alignment and
+// the unused tail of the mapping differ.
 #include <sys/mman.h>
 
 #include <atomic>
@@ -37,24 +40,23 @@ struct HugePageAllocator {
   T* allocate(size_t n) {
     if (n > std::numeric_limits<size_t>::max() / sizeof(T) - kHugePage) throw std::bad_array_new_length();
     const size_t bytes = n * sizeof(T);
-    if (bytes < kHugePage) return static_cast<T*>(::operator new(bytes, std::align_val_t(alignment)));
-    // A mapping one huge page longer, trimmed to start on a huge page; huge pages for the
-    // whole ones only (the tail stays in small pages, so that it holds no unused memory).
-    const size_t length = in_pages(bytes);
+    if (bytes < kHugeFrom) return static_cast<T*>(::operator new(bytes, std::align_val_t(alignment)));
+    // A mapping one huge page longer, trimmed to start on a huge page, in whole huge pages.
+    const size_t length = in_huge_pages(bytes);
     void* raw = mmap(nullptr, length + kHugePage, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (raw == MAP_FAILED) throw std::bad_alloc();
     const uintptr_t at = (reinterpret_cast<uintptr_t>(raw) + kHugePage - 1) & ~(kHugePage - 1);
     const size_t head = at - reinterpret_cast<uintptr_t>(raw);
     if (head > 0) munmap(raw, head);
     munmap(reinterpret_cast<void*>(at + length), kHugePage - head);
-    madvise(reinterpret_cast<void*>(at), bytes / kHugePage * kHugePage, MADV_HUGEPAGE);  // a request
+    madvise(reinterpret_cast<void*>(at), length, MADV_HUGEPAGE);  // a request
     big_vector_mapped_bytes() += length;
     return reinterpret_cast<T*>(at);
   }
   void deallocate(T* p, size_t n) noexcept {
     const size_t bytes = n * sizeof(T);
-    if (bytes < kHugePage) ::operator delete(p, std::align_val_t(alignment));
-    else munmap(p, in_pages(bytes)), big_vector_mapped_bytes() -= in_pages(bytes);
+    if (bytes < kHugeFrom) ::operator delete(p, std::align_val_t(alignment));
+    else munmap(p, in_huge_pages(bytes)), big_vector_mapped_bytes() -= in_huge_pages(bytes);
   }
   template <class U>
   bool operator==(const HugePageAllocator<U>&) const noexcept {
@@ -63,8 +65,8 @@ struct HugePageAllocator {
 
  private:
   static constexpr size_t alignment = alignof(T) > alignof(std::max_align_t) ? alignof(T) : alignof(std::max_align_t);
-  static constexpr size_t kPage = 4096;
-  static size_t in_pages(size_t bytes) { return (bytes + kPage - 1) / kPage * kPage; }
+  static constexpr size_t kHugeFrom = size_t(512) << 10;  // (256 KiB measured no better)
+  static size_t in_huge_pages(size_t bytes) { return (bytes + kHugePage - 1) / kHugePage * kHugePage; }
 };
 
 template <class T>

@@ -56,8 +56,27 @@ TEST_CASE("a large BigVector starts on a huge page and asks for huge pages", "[u
   CHECK(copy == small);
 }
 
+TEST_CASE("a middle-sized BigVector and a large one's tail are on huge pages too", "[unit][memory]") {
+  // 1.2 MB, less than a huge page: small pages only before the twentieth pass (8 % slower at
+  // 2 x 25 000 grains, whose particle arrays are this size).
+  BigVector<Vec3> middle(50000, Vec3(1, 2, 3));
+  REQUIRE(reinterpret_cast<uintptr_t>(middle.data()) % kHugePage == 0);
+  // 2.4 MB: one whole huge page and a tail of 0.4 MB, which had small pages.
+  BigVector<Vec3> large(100000, Vec3(4, 5, 6));
+  REQUIRE(reinterpret_cast<uintptr_t>(large.data()) % kHugePage == 0);
+  if (huge_pages_configurable()) {
+    CHECK(vm_flags(middle.data()).find(" hg") != std::string::npos);
+    CHECK(vm_flags(&middle.back()).find(" hg") != std::string::npos);
+    CHECK(vm_flags(&large.back()).find(" hg") != std::string::npos);
+  }
+  CHECK(middle.back() == Vec3(1, 2, 3));
+  CHECK(large.back() == Vec3(4, 5, 6));
+}
+
 TEST_CASE("a small BigVector is an ordinary allocation with its type's alignment", "[unit][memory]") {
   BigVector<Quat> q(7, Quat::Identity());
+  BigVector<double> below(60000, 1.0);  // 480 KB: still the heap's
+  CHECK(vm_flags(below.data()).find(" hg") == std::string::npos);
   CHECK(reinterpret_cast<uintptr_t>(q.data()) % alignof(Quat) == 0);
   CHECK(vm_flags(q.data()).find(" hg") == std::string::npos);  // the heap: no huge pages asked
   q.push_back(Quat(0, 1, 0, 0));
