@@ -80,6 +80,10 @@ def main():
     args = ap.parse_args()
     if not args.copies or min(args.copies) < 1:
         sys.exit("linearity.py: --copies takes counts >= 1")
+    for path in [args.source] + args.also:
+        if not os.path.isfile(path):
+            sys.exit("linearity.py: no particle file %s (make one: build/agglo run "
+                     "bench/make_collision.lua n=1000 file=...)" % path)
     os.makedirs(args.dir, exist_ok=True)
     scenes = []
     for k in args.copies:

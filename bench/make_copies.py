@@ -29,8 +29,11 @@ def main():
     args = ap.parse_args()
     if args.copies < 1:
         ap.error("--copies must be at least 1 (got %d)" % args.copies)
-    with open(args.source) as f:
-        lines = f.read().splitlines()
+    try:
+        with open(args.source) as f:
+            lines = f.read().splitlines()
+    except OSError as e:
+        ap.error("cannot read %s: %s" % (args.source, e.strerror))
     header = [l for l in lines if l.startswith("#")]
     rows = [l for l in lines if l.strip() and not l.startswith("#")]
     out = ["# particles %d" % (args.copies * len(rows)) if h.startswith("# particles") else h
