@@ -90,7 +90,7 @@ def main():
         path = os.path.join(args.dir, "copies_%d.txt" % k)
         subprocess.run([sys.executable, os.path.join(HERE, "make_copies.py"), args.source, path,
                         "--copies", str(k)], check=True, stdout=subprocess.DEVNULL)
-        scenes.append(("%d copies" % k, path))
+        scenes.append(("%d %s" % (k, "copy" if k == 1 else "copies"), path))
     scenes += [(os.path.basename(p), p) for p in args.also]
     codes = [("agglo", agglo_run)] + ([("lammps", lammps_run)] if args.lammps else [])
     runs = [(name, path, code, fn) for name, path in scenes for code, fn in codes]
