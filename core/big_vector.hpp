@@ -1,15 +1,12 @@
 #pragma once
 // BigVector: the arrays that every step streams through (the particles' fields, the pair table
 // and its states). Blocks of 512 KiB and more are mapped in whole 2 MiB huge pages (transparent
-// huge pages requested), so that a scene of 10^5 grains needs a few dozen TLB entries a step
-// instead of thousands of 4 KiB pages' worth (docs/performance-history.md, thirteenth pass:
-// 11 % less time per step at 10^5 grains on one thread, 8 % on two). Blocks from 512 KiB to
-// 2 MiB, and the tails beyond a block's last whole huge page, came to huge pages in the
-// twentieth pass: 8-9 % less time at 2 x 25 000 and 2 x 37 500 grains, whose arrays of
-// 0.6-1.6 MB had none. The price is memory: a block takes whole huge pages, up to 2 MiB more
-// than it needs. Smaller blocks are ordinary allocations.
-// Where the kernel grants no huge pages (transparent_hugepage "never"), only the alignment and
-// the unused tail of the mapping differ.
+// huge pages requested), so that a scene of 10^4 to 10^6 grains needs a few dozen TLB entries a
+// step instead of thousands of 4 KiB pages' worth (docs/performance.md, "What made it fast":
+// 11 % less time a step at 10^5 grains, 8-9 % at 2 x 25 000, whose arrays are 0.6-1.6 MB).
+// The price: a block may hold up to 2 MiB it does not use. Smaller blocks are ordinary
+// allocations. Where the kernel grants no huge pages (transparent_hugepage "never"), only the
+// alignment and the unused tail of the mapping differ.
 #include <sys/mman.h>
 
 #include <atomic>
