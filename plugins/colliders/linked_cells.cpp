@@ -37,6 +37,11 @@
 #include "core/simulation.hpp"
 #include "plugins/colliders/cell_order.hpp"
 
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__BMI2__)
+#include <immintrin.h>
+#define AGGLO_SEARCH_AVX512 1
+#endif
+
 namespace agglo {
 namespace {
 
@@ -47,6 +52,54 @@ constexpr long kParallelMin = 1024;
 constexpr uint32_t kWindow = 4;
 
 using PairVec = std::vector<std::pair<uint32_t, uint32_t>>;
+
+// The pairs of particle a (a position in cell order) among the candidates of the 5 ranges
+// [b0[d], b1[d]) (consecutive in cell order), written as (a, b) at out[cnt], ...; returns the
+// new count. x, y, z, r: positions and radii in cell order, padded with kWindow lanes that
+// fail every test. A range here holds 0 to 3 particles, so loops over it mispredict more than
+// they work: each range is a fixed window of kWindow candidates without branches, then a loop
+// for the rare rest. With AVX-512 a window is one vector test whose hits are compressed into
+// place (one store, whatever their count); without, every candidate is written and counted if
+// it is a pair. (The same test either way: the compiler contracts the scalar sum of squares
+// into these two fused multiply-adds.)
+inline size_t pairs_of(uint32_t a, const uint32_t* b0, const uint32_t* b1, double reach, const double* x,
+                       const double* y, const double* z, const double* r,
+                       std::pair<uint32_t, uint32_t>* out, size_t cnt) {
+  const double ax = x[a], ay = y[a], az = z[a], ra = r[a] + reach;
+#ifdef AGGLO_SEARCH_AVX512
+  const __m256d vx = _mm256_set1_pd(ax), vy = _mm256_set1_pd(ay), vz = _mm256_set1_pd(az),
+                vr = _mm256_set1_pd(ra);
+  // (a, b + w) as pairs in memory: a in the low half of each 64-bit lane.
+  const __m256i step = _mm256_setr_epi64x(0, int64_t(1) << 32, int64_t(2) << 32, int64_t(3) << 32);
+#endif
+  for (int d = 0; d < 5; ++d) {
+    const uint32_t b = b0[d], e = b1[d];
+#ifdef AGGLO_SEARCH_AVX512
+    const __m256d dx = _mm256_sub_pd(vx, _mm256_loadu_pd(x + b));
+    const __m256d dy = _mm256_sub_pd(vy, _mm256_loadu_pd(y + b));
+    const __m256d dz = _mm256_sub_pd(vz, _mm256_loadu_pd(z + b));
+    const __m256d cut = _mm256_add_pd(vr, _mm256_loadu_pd(r + b));
+    const __m256d d2 = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
+    const __mmask8 hit = __mmask8(_mm256_cmp_pd_mask(d2, _mm256_mul_pd(cut, cut), _CMP_LE_OQ) &
+                                  _bzhi_u32(0xF, e - b));
+    const __m256i lanes = _mm256_add_epi64(_mm256_set1_epi64x(int64_t((uint64_t(b) << 32) | a)), step);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + cnt), _mm256_maskz_compress_epi64(hit, lanes));
+    cnt += size_t(__builtin_popcount(hit));
+#else
+    for (uint32_t w = 0; w < kWindow; ++w) {
+      const double dx = ax - x[b + w], dy = ay - y[b + w], dz = az - z[b + w], cut = ra + r[b + w];
+      out[cnt] = {a, b + w};
+      cnt += size_t((b + w < e) & (dx * dx + dy * dy + dz * dz <= cut * cut));
+    }
+#endif
+    for (uint32_t k = b + kWindow; k < e; ++k) {
+      const double dx = ax - x[k], dy = ay - y[k], dz = az - z[k], cut = ra + r[k];
+      out[cnt] = {a, k};
+      cnt += size_t(dx * dx + dy * dy + dz * dz <= cut * cut);
+    }
+  }
+  return cnt;
+}
 
 class LinkedCells final : public Engine {
  public:
@@ -322,28 +375,6 @@ class LinkedCells final : public Engine {
       auto& mine = found_[size_t(q)];
       size_t cnt = 0;
       const uint64_t* const keys = cell_key_.data();
-      const double *const sx = sx_.data(), *const sy = sy_.data(), *const sz = sz_.data(),
-                   *const sr = sr_.data();
-      // Particle a against the candidates b0 .. b1 - 1 (consecutive in cell order): a fixed
-      // window of kWindow candidates without branches (a range here holds 0 to 3 particles, so
-      // loops over it mispredict more than they work; padding lanes fail the test), a loop for
-      // the rare rest. Every candidate is written, and counted if it is a pair.
-      auto window = [&](uint32_t a, uint32_t b0, uint32_t b1) {
-        if (mine.size() < cnt + kWindow + (b1 - b0)) mine.resize(2 * (cnt + kWindow + (b1 - b0)));
-        std::pair<uint32_t, uint32_t>* const out = mine.data();
-        const double ax = sx[a], ay = sy[a], az = sz[a], ra = sr[a] + reach;
-        for (uint32_t w = 0; w < kWindow; ++w) {
-          const uint32_t b = b0 + w;
-          const double dx = ax - sx[b], dy = ay - sy[b], dz = az - sz[b], cut = ra + sr[b];
-          out[cnt] = {a, b};
-          cnt += size_t((b < b1) & (dx * dx + dy * dy + dz * dz <= cut * cut));
-        }
-        for (uint32_t b = b0 + kWindow; b < b1; ++b) {
-          const double dx = ax - sx[b], dy = ay - sy[b], dz = az - sz[b], cut = ra + sr[b];
-          out[cnt] = {a, b};
-          cnt += size_t(dx * dx + dy * dy + dz * dz <= cut * cut);
-        }
-      };
       for (long col = cols_of_[q]; col < cols_of_[q + 1]; ++col) {
         // A cursor per neighbour column, at its first cell. Keys beyond a column's last cell
         // belong to later columns and are larger than any key of it: they stop the cursors.
@@ -352,9 +383,10 @@ class LinkedCells final : public Engine {
         for (uint32_t c = col_cell_[size_t(col)]; c < col_cell_[size_t(col) + 1]; ++c) {
           const uint64_t key = keys[c];
           const uint32_t a0 = cell_start_[c], a1 = cell_start_[c + 1];
-          // The rest of its own cell and the next cell of its column are consecutive.
-          const uint32_t own_end = keys[c + 1] == key + 1 ? cell_start_[c + 2] : a1;
-          uint32_t b0[4], b1[4];
+          // The candidate ranges: the rest of its own cell and the next cell of its column
+          // (consecutive; range 0, from a + 1), then those of the 4 neighbour columns.
+          uint32_t b0[5], b1[5];
+          b0[0] = a0, b1[0] = keys[c + 1] == key + 1 ? cell_start_[c + 2] : a1;
           for (int d = 0; d < 4; ++d) {
             // Cells with keys in [from, to] (3 consecutive keys at most). The cursor moves by
             // zero or one cell nearly always: steps without branches, a loop for longer jumps.
@@ -368,11 +400,15 @@ class LinkedCells final : public Engine {
             end += keys[end] <= to;
             end += keys[end] <= to;
             end += keys[end] <= to;
-            b0[d] = cell_start_[it], b1[d] = cell_start_[end];
+            b0[d + 1] = cell_start_[it], b1[d + 1] = cell_start_[end];
           }
+          // Room for every candidate of the cell's particles (and a window's overhang).
+          size_t most = 5 * kWindow;
+          for (int d = 0; d < 5; ++d) most += b1[d] - b0[d];
+          if (mine.size() < cnt + (a1 - a0) * most) mine.resize(2 * (cnt + (a1 - a0) * most));
           for (uint32_t a = a0; a < a1; ++a) {
-            window(a, a + 1, own_end);
-            for (int d = 0; d < 4; ++d) window(a, b0[d], b1[d]);
+            b0[0] = a + 1;
+            cnt = pairs_of(a, b0, b1, reach, sx_.data(), sy_.data(), sz_.data(), sr_.data(), mine.data(), cnt);
           }
         }
       }
