@@ -18,7 +18,7 @@
 //  4. for every cell of a part's columns, its own particles and those of the 13 forward
 //     neighbour cells (the half shell: the next cell of its own column, and 3 consecutive keys
 //     in each neighbour column, found by a cursor per neighbour column), so every candidate
-//     pair is tested once;
+//     pair is tested once (with AVX-512, four candidates in one vector test: pairs_of);
 //  5. the pairs ordered by (first, second) with a counting sort, each part those whose first
 //     particle it owns, handed to PairList::rebuild_from already sorted and in those parts.
 // Optionally (sort_every > 0) the particles themselves are renumbered into cell order after the
