@@ -542,22 +542,25 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         // Pairs not in contact: a distance test, and the scalar code for the few that touch.
         // The bonded ones are listed for the vector path, so that its lanes are all contacts:
         // those that yielded last time straight for the batches with corrections.
-        std::array<uint32_t, kBlock> idx, slipping;
+        std::array<uint32_t, kBlock> idx, slipping, near;
         // A pair clearly apart (evaluate_pair's own first test) is passed over here: its
-        // output is never read, since only bonded pairs add forces.
-        int nq = 0, ny = 0;
+        // output is never read, since only bonded pairs add forces. The listing loop calls
+        // nothing, so that its counts stay in registers (with a call in it, they went through
+        // memory at every pair); the pairs near enough to touch are evaluated after it.
+        size_t nq = 0, ny = 0, nn = 0;
         for (size_t k = k_begin; k < k_end; ++k) {
-          if (bonded[k]) (yielded && yielded[k] ? slipping[size_t(ny++)] : idx[size_t(nq++)]) = uint32_t(k);
-          else if ((pos[first[k]] - pos[second[k]]).squaredNorm() > apart2) continue;
-          else evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, k, sums, scratch, o[k - k_begin]);
+          if (bonded[k]) (yielded && yielded[k] ? slipping[ny++] : idx[nq++]) = uint32_t(k);
+          else if ((pos[first[k]] - pos[second[k]]).squaredNorm() <= apart2) near[nn++] = uint32_t(k);
         }
+        for (size_t t = 0; t < nn; ++t)
+          evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, near[t], sums, scratch, o[near[t] - k_begin]);
         // The contacts, then those whose rolling or sliding spring yields (or yielded last
         // time), with the pointer corrections (batches of slipping contacts only: the
         // corrections cost each lane four passes).
         const int ns = run_batches<Rolling, Sliding, Twisting, Viscous, false>(
-            law, ctx, bc, idx.data(), nq, in, bo, sums, scratch, o.data(), k_begin, slipping.data() + ny,
+            law, ctx, bc, idx.data(), int(nq), in, bo, sums, scratch, o.data(), k_begin, slipping.data() + ny,
             nullptr);
-        run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), ny + ns, in,
+        run_batches<Rolling, Sliding, Twisting, Viscous, true>(law, ctx, bc, slipping.data(), int(ny) + ns, in,
                                                                bo, sums, scratch, o.data(), k_begin, nullptr,
                                                                yielded);
       }
