@@ -129,11 +129,13 @@ def targets(rows, threads):
                        ", ".join("N=%d: %.2f" % nr for nr in best))
         # Round by round: a size's 1- and 2-thread runs follow each other within a minute, so
         # their ratio sees one spell of the machine (the minima above may come from two).
-        rounds = [(r["n_particles"], sorted(a / b for a, b in zip(r["agglo"][1]["all_runs"], r["agglo"][2]["all_runs"])))
+        # (In round order, to set beside the hand-off probe's figures of the same rounds.)
+        rounds = [(r["n_particles"], [a / b for a, b in zip(r["agglo"][1]["all_runs"], r["agglo"][2]["all_runs"])])
                   for r in rows if cost(r, "agglo", 1) and cost(r, "agglo", 2)]
         if rounds:
-            out.append("2 threads, speed-up within each round: %s" % ", ".join(
-                "N=%d: %s (median %.2f)" % (n, "/".join("%.2f" % x for x in v), v[len(v) // 2]) for n, v in rounds))
+            out.append("2 threads, speed-up within each round, in round order: %s" % ", ".join(
+                "N=%d: %s (median %.2f)" % (n, "/".join("%.2f" % x for x in v), sorted(v)[len(v) // 2])
+                for n, v in rounds))
         # What two threads could gain at best against the faster core's single thread, each
         # core at the speed its own single thread ran: 1 + t_fast / t_slow (2 for equal cores).
         bound = [(r["n_particles"], 1 + min(cost(r, "agglo", 1), cost(r, "agglo_other_core", 1)) /
