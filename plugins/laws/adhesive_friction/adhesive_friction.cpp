@@ -546,11 +546,12 @@ void kernel(AdhesiveFriction& law, Simulation& sim) {
         // A pair clearly apart (evaluate_pair's own first test) is passed over here: its
         // output is never read, since only bonded pairs add forces. The listing loop calls
         // nothing, so that its counts stay in registers (with a call in it, they went through
-        // memory at every pair); the pairs near enough to touch are evaluated after it.
+        // memory at every pair); the pairs near enough to touch are evaluated after it (and,
+        // as before, a pair at a NaN distance).
         size_t nq = 0, ny = 0, nn = 0;
         for (size_t k = k_begin; k < k_end; ++k) {
           if (bonded[k]) (yielded && yielded[k] ? slipping[ny++] : idx[nq++]) = uint32_t(k);
-          else if ((pos[first[k]] - pos[second[k]]).squaredNorm() <= apart2) near[nn++] = uint32_t(k);
+          else if (!((pos[first[k]] - pos[second[k]]).squaredNorm() > apart2)) near[nn++] = uint32_t(k);
         }
         for (size_t t = 0; t < nn; ++t)
           evaluate_pair<Rolling, Sliding, Twisting, Viscous>(ctx, near[t], sums, scratch, o[near[t] - k_begin]);
