@@ -179,8 +179,6 @@ class LinkedCells final : public Engine {
     adopt_pairs_ = true;
   }
 
-  uint64_t builds() const { return builds_; }
-
  private:
   bool needs_rebuild(const Simulation& sim) const {
     const auto& p = sim.scene.particles;
